@@ -25,9 +25,11 @@ __all__ = [
     "LP_SOLVERS",
     "ControlResult",
     "ICResult",
+    "InputSet",
     "MPCResult",
     "MinkowskiResult",
     "StepLP",
+    "StepQP",
     "VertexResult",
 ]
 
@@ -144,6 +146,8 @@ class StepLP:
         self._model: daqp.Model | None = None
         self._Gfull = np.vstack([np.eye(nb), self.G])  # simple bounds, then the rows
         self._lower_nb = self._lower[:nb]
+        #: how many solves were not certified by DAQP and went to HiGHS (a diagnostic)
+        self.fallbacks = 0
 
     def solve(self, h: Array) -> tuple[Array, float, int]:
         """Returns (z, solve time [s], exit flag: 1 optimal, -1 infeasible, else failure)."""
@@ -164,42 +168,148 @@ class StepLP:
             flag = int(flag)
             if flag == 2:  # DAQP's "soft optimal" is optimal for hard constraints here
                 flag = 1
+            certified = False
             if flag == 1:
-                z = self._polish(z, info["lam"], h)
-            if flag < 0 and flag != -1:
-                # cycling or a stalled warm start: drop the workspace, solve cold with HiGHS
-                self._model = None
-                res = solve_lp(self.c, self.G, h, lb=self.lb, ub=self.ub)
-                flag = 1 if res.status == "optimal" else (-1 if res.status == "infeasible" else -3)
-                z = res.x if res.x is not None else np.zeros(self._nb)
+                z, certified = self._polish(z, info["lam"], h)
+            if not certified:
+                # DAQP's "infeasible" near a boundary, a failure (cycling, a stalled warm
+                # start), or an optimum its multipliers do not certify: decided cold by HiGHS
+                if flag < 0 and flag != -1:
+                    self._model = None
+                self.fallbacks += 1
+                z, flag = self.solve_cold(h)
         else:
             res = solve_lp(self.c, self.G, h, lb=self.lb, ub=self.ub)
             flag = 1 if res.status == "optimal" else (-1 if res.status == "infeasible" else -3)
             z = res.x if res.x is not None else np.zeros(self._nb)
         return z, time.perf_counter() - t0, flag
 
-    def _polish(self, z: Array, lam: Array, h: Array) -> Array:
-        """Re-solve the optimal vertex from DAQP's active set (the constraints with nonzero
-        multipliers) as a square linear system: the warm-started iterates are feasible only
-        to about 1e-9, the vertex itself to rounding. Kept only if it is feasible to 1e-12, or
-        no less feasible than DAQP's iterate."""
+    def _polish(self, z: Array, lam: Array, h: Array) -> tuple[Array, bool]:
+        r"""Re-solve the optimal vertex from DAQP's active set (the constraints with nonzero
+        multipliers) as a square linear system, and certify it: the warm-started iterates
+        are feasible only to about 1e-9 and DAQP's LP mode (proximal iterations) can stop
+        at a vertex that is optimal only to about 1e-9. The vertex is certified when it is
+        feasible to 1e-12 (relative) and its own multipliers,
+        :math:`\mu = -G_{act}^{-T} c`, have the signs of optimality (:math:`\ge 0` on
+        upper bounds, :math:`\le 0` on lower bounds, to 1e-10). Returns (z, certified)."""
         act = lam.nonzero()[0]
         if act.size != self._nb:
-            return z
+            return z, False
+        Ga = self._Gfull[act]
         b = self._bu[act]
         low = lam[act] < 0  # active at a lower bound (lam < 0 in DAQP's convention)
         if low.any():
             b[low] = self._lower[act[low]]
-        _, _, zp, info = _dgesv(self._Gfull[act], b)  # LAPACK directly: 1 us, not 4
+        _, _, zp, info = _dgesv(Ga, b)  # LAPACK directly: 1 us, not 4
         if info != 0:  # singular active set (degenerate vertex)
-            return z
+            return z, False
+        scale = 1.0 + float(np.max(np.abs(b)))
         viol = max((self._Gfull @ zp - self._bu).max(), (self._lower_nb - zp).max())
-        if viol <= 1e-12 or viol <= (self.G @ z - h).max():
-            return np.asarray(zp, dtype=float)
-        return z
+        if viol > 1e-12 * scale:
+            return z, False
+        _, _, mu, info = _dgesv(Ga.T.copy(), -self.c)
+        if info != 0:
+            return z, False
+        ok = bool(np.all(mu[~low] >= -1e-10) and np.all(mu[low] <= 1e-10))
+        return np.asarray(zp, dtype=float), ok
+
+    def solve_cold(self, h: Array) -> tuple[Array, int]:
+        """The same LP solved from scratch by HiGHS: the confirmation of a fast solver's
+        "infeasible" (or failure) before it becomes a verdict. Returns (z, exit flag)."""
+        res = solve_lp(self.c, self.G, h, lb=self.lb, ub=self.ub)
+        flag = 1 if res.status == "optimal" else (-1 if res.status == "infeasible" else -3)
+        return (res.x if res.x is not None else np.zeros(self._nb)), flag
 
     def require(self, flag: int, what: str) -> None:
         if flag == -1:
             raise InfeasibleError(what)
         if flag != 1:
             raise SolverError(f"{self.solver} failed (exit flag {flag}) on: {what}")
+
+
+class StepQP:
+    r"""A strictly convex QP with fixed Hessian and constraint matrix, solved per step for a
+    new linear term and right-hand side:
+
+    .. math::
+
+        \min_z \tfrac12 z^T H z + f^T z \quad \text{s.t.} \quad G z \le h.
+
+    Used to break ties between the many optimal points of a per-step LP (the interpolation
+    LPs): the minimizer of a strictly convex cost over the LP's optimal face (slightly
+    widened) is unique, so the same state gives the same input whatever was solved before,
+    to the solver's tolerance. DAQP keeps one workspace (warm start from the last active set,
+    which cannot change a unique minimizer); a failure is retried cold once."""
+
+    def __init__(self, H: Array, G: Array) -> None:
+        self.H = np.ascontiguousarray(H, dtype=float)
+        self.G = np.ascontiguousarray(G, dtype=float)
+        self._lower = np.full(self.G.shape[0], -_BIG)
+        self._model: daqp.Model | None = None
+
+    def _setup(self, f: Array, h: Array) -> daqp.Model:
+        model = daqp.Model()
+        model.settings = {"primal_tol": PRIMAL_TOL}
+        ok, _ = model.setup(self.H, f, self.G, h, self._lower)
+        if ok < 0:
+            raise SolverError(f"DAQP could not set up the tie-break QP (exit flag {ok})")
+        return model
+
+    def solve(self, f: Array, h: Array) -> tuple[Array, int]:
+        """Returns (z, exit flag: 1 optimal, else failure)."""
+        f = np.ascontiguousarray(f, dtype=float)
+        h = np.ascontiguousarray(h, dtype=float)
+        for attempt in range(2):
+            if self._model is None or attempt == 1:
+                self._model = self._setup(f, h)
+            else:
+                self._model.update(f=f, bupper=h)
+            z, _, flag, _ = self._model.solve()
+            if int(flag) in (1, 2):
+                return np.asarray(z, dtype=float), 1
+            self._model = None
+        return np.zeros(self.H.shape[0]), int(flag)
+
+
+class InputSet:
+    r"""The input set :math:`U = \{u : F_u u \le g_u\}` (origin inside) and the last line
+    of defence of every controller: :meth:`admissible` returns an input that satisfies
+    :math:`F_u u \le g_u` exactly (to rounding, far below 1e-12), whatever the solver's
+    tolerance left. A box is clipped (the Euclidean projection); another polytope is scaled
+    towards the origin, :math:`u / \max(1, \max_j F_{u,j} u / g_{u,j})`. The change is of the
+    order of the solver tolerance (about 1e-10)."""
+
+    def __init__(self, F: Array, g: Array) -> None:
+        F = np.asarray(F, dtype=float)
+        g = np.asarray(g, dtype=float)
+        if g.size == 0 or np.min(g) <= 0:
+            raise DimensionError("the input set U must contain the origin in its interior")
+        self._Fg = F / g[:, None]
+        nz = np.abs(F) > 0
+        self.m = F.shape[1]
+        self._box: tuple[Array, Array] | None = None
+        if np.all(nz.sum(axis=1) == 1):  # an axis-aligned box (or a half-box)
+            lo = np.full(self.m, -np.inf)
+            hi = np.full(self.m, np.inf)
+            for row, gj in zip(F, g, strict=True):
+                k = int(np.flatnonzero(row)[0])
+                bound = gj / row[k]
+                if row[k] > 0:
+                    hi[k] = min(hi[k], bound)
+                else:
+                    lo[k] = max(lo[k], bound)
+            self._box = (lo, hi)
+
+    def admissible(self, u: Array) -> Array:
+        if self._box is not None:
+            lo, hi = self._box
+            if np.all(u >= lo) and np.all(u <= hi):
+                return u
+            return np.minimum(np.maximum(u, lo), hi)
+        gam = float(np.max(self._Fg @ u))
+        if gam <= 1.0:
+            return u
+        v = u / gam
+        while float(np.max(self._Fg @ v)) > 1.0:  # rounding: step inside by one ulp
+            v = v * (1.0 - 2.0**-52)
+        return v

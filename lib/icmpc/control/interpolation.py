@@ -11,7 +11,7 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from .._lp import solve_lp
-from ..errors import DimensionError, InfeasibleError
+from ..errors import DimensionError
 from ..polytope import Polytope
 from ..sets import (
     LiftedSet,
@@ -21,13 +21,17 @@ from ..sets import (
     lifted_controllable_set,
     lqr_invariant_set,
 )
-from .base import DEFAULT_LP_SOLVER, ICResult, StepLP, check_state
+from .base import DEFAULT_LP_SOLVER, ICResult, InputSet, StepLP, StepQP, check_state
 from .lqr import dlqr
 from .vertex import VertexControl, _outside
 
 __all__ = ["ICDesign", "ImprovedInterpolationControl", "InterpolationControl", "design_ic"]
 
 Array = NDArray[np.float64]
+
+#: the optimal face of an interpolation LP is widened by this much in c before the
+#: tie-break QP picks its unique point (the successor's c may exceed c* by at most this)
+TIE_DELTA = 1e-10
 
 
 @dataclass(frozen=True)
@@ -90,6 +94,17 @@ class InterpolationControl:
 
     Build it from an :class:`ICDesign` (:func:`design_ic`) with :meth:`from_design`; the
     robust version is the same with robust sets and robust vertex control.
+
+    Reliability on the boundary of :math:`C_N`. There the LP's feasible set shrinks to the
+    single point :math:`(r_v, c) = (x, 1)`, and a warm-started solver may call it
+    infeasible. So: (i) the verdict "outside" comes only from the gauge
+    :math:`\max_j F_{N,j} x / g_{N,j} > 1 + tol`, which also proves :math:`(x, 1)` feasible
+    otherwise; (ii) DAQP's optimum is certified by its own multipliers, and anything it does
+    not certify is solved cold by HiGHS; (iii) the optimal face (often a segment of splits)
+    is reduced to one point by a strictly convex QP (:meth:`_split`), so the same state gives
+    the same input whatever was solved before; (iv) the input is returned inside U exactly
+    (:class:`~icmpc.control.base.InputSet`). The successor's c is then at most
+    :math:`c^* + 10^{-10}`.
     """
 
     def __init__(
@@ -119,7 +134,11 @@ class InterpolationControl:
         self._lp = StepLP(c, G, lb, ub, solver)
         self._h = np.zeros(G.shape[0])  # right-hand side: [0; g_o - F_o x], tail filled per step
         self._h_tail = self._h[FN.shape[0] :]
-        self._go_tol = go + tol
+        self._go_tol = go * (1.0 + tol)  # x in Omega: gauge <= 1 + tol (relative)
+        # the tie-break QP in r_v alone, c fixed (see _split)
+        self._G_r, self._G_c = G[:, :n], G[:, n]
+        self._qp = StepQP(np.eye(n), self._G_r)
+        self.inputs = vertex_control.inputs
 
     @classmethod
     def from_design(cls, d: ICDesign, solver: str = DEFAULT_LP_SOLVER) -> InterpolationControl:
@@ -132,25 +151,46 @@ class InterpolationControl:
         return self.control(x).c
 
     def control(self, x: ArrayLike) -> ICResult:
+        """Algorithm 1 at state x: u = K x inside Omega, else the LP of line 6 and the
+        interpolated input of line 7 (see the class docstring for what makes it reliable)."""
         t0 = time.perf_counter()
         x_ = check_state(x, self.n, "InterpolationControl")
         Fox = self._Fo @ x_
         if (Fox <= self._go_tol).all():
             return ICResult(
-                u=self.K @ x_, solve_time=time.perf_counter() - t0, c=0.0, r_v=0.0 * x_, r_o=x_
+                u=self.inputs.admissible(self.K @ x_),
+                solve_time=time.perf_counter() - t0,
+                c=0.0,
+                r_v=0.0 * x_,
+                r_o=x_,
             )
+        gam = float(np.max(self._FgN @ x_))
+        if gam > 1 + self.tol:
+            raise _outside(x_, gam, "C_N")
         np.subtract(self._go, Fox, out=self._h_tail)
-        z, _, flag = self._lp.solve(self._h)
-        if flag != 1:  # messages are only formatted on failure (they cost more than the LP)
-            gam = float(np.max(self._FgN @ x_))
-            if gam > 1 + self.tol:
-                raise _outside(x_, gam, "C_N")
-            self._lp.require(flag, f"interpolation LP (Algorithm 1) at x = {x_}")
-        r_v = z[: self.n]
-        u = self.vc.feedback(r_v) + self.K @ (x_ - r_v)
-        return ICResult(
-            u=u, solve_time=time.perf_counter() - t0, c=float(z[self.n]), r_v=r_v, r_o=x_ - r_v
-        )
+        z, _, flag = self._lp.solve(self._h)  # a fast solver's "infeasible" is confirmed cold
+        # gauge <= 1 + tol proves (r_v, c) = (x, 1) feasible: if both solvers still fail
+        # (x on the boundary, where the LP's feasible set is the single point c = 1), use it
+        c_star = min(1.0, max(0.0, float(z[self.n]))) if flag == 1 else 1.0
+        r_v = self._split(x_, c_star, z[: self.n] if flag == 1 else x_)
+        u = self.inputs.admissible(self.vc.feedback(r_v) + self.K @ (x_ - r_v))
+        return ICResult(u=u, solve_time=time.perf_counter() - t0, c=c_star, r_v=r_v, r_o=x_ - r_v)
+
+    def _split(self, x: Array, c_star: float, r_lp: Array) -> Array:
+        r"""The split :math:`r_v` made unique: among the splits with
+        :math:`c = \hat c = \min(1, c^* + \delta)`, the one with :math:`r_v` closest to
+        :math:`\hat c\, x` (equivalently, :math:`x_v = r_v/\hat c` and
+        :math:`x_o = r_o/(1-\hat c)` closest to each other), a strictly convex QP. The LP's
+        optimum is often a whole segment of splits (when facets of :math:`C_N` and
+        :math:`\Omega` are parallel), and which end a warm-started solver returns depends on
+        what it solved before. :math:`\delta = 10^{-10}` widens the optimal face so that the
+        QP is strictly feasible; the successor's c is then at most :math:`c^* + \delta`."""
+        c_hat = min(1.0, c_star + TIE_DELTA)
+        if c_hat >= 1.0:
+            return x.copy()  # c = 1: r_o in 0 * Omega, the split is x itself
+        h = self._h - self._G_c * c_hat
+        r, flag = self._qp.solve(-c_hat * x, h)
+        return r if flag == 1 else np.array(r_lp, dtype=float)
 
 
 class ImprovedInterpolationControl:
@@ -202,6 +242,10 @@ class ImprovedInterpolationControl:
         Fo, go, _ = self.Omega._normalized
         self._Fo, self._go = Fo, go
         FN, gN = lifted.F_N, lifted.g_N
+        nrm = np.linalg.norm(FN, axis=1)
+        keep = nrm > 0
+        FN, gN = FN[keep] / nrm[keep, None], gN[keep] / nrm[keep]  # unit rows: tolerances in length
+        self._FN, self._gN = FN, gN
         FNx, FNu = FN[:, :n], FN[:, n:]
         if variant == "lifted":
             # z = (r_v, V_N, c)
@@ -222,6 +266,7 @@ class ImprovedInterpolationControl:
             B_ = np.asarray(B, dtype=float)
             self._B = B_
             Fu, gu, _ = U.minimal()._normalized
+            self.inputs = InputSet(Fu, gu)
             self._gu = gu
             self._FNxA = FNx @ self._A
             # z = (u, r_o, V_N, c)
@@ -246,6 +291,24 @@ class ImprovedInterpolationControl:
         ub = np.full(nz, np.inf)
         lb[-1], ub[-1] = 0.0, 1.0
         self._lp = StepLP(c, G, lb, ub, solver)
+        if variant == "lifted":
+            if U is None:
+                raise DimensionError("the lifted variant needs the input set U (U=...)")
+            self.inputs = InputSet(*U.minimal()._normalized[:2])
+        # tie-break QPs with c fixed: in all variables but c (c < 1), and, at c = 1, in the
+        # input sequence alone (lifted: r_v = x; Minkowski: r_o = 0)
+        self._G_r, self._G_c = G[:, :-1], G[:, -1]
+        w = np.ones(nz - 1)
+        if variant == "minkowski":
+            w[m:] = 1e-2  # u closest to K x first, then small r_o and V_N
+        self._w = w
+        self._qp = StepQP(np.diag(w), self._G_r)
+        self._qp1 = StepQP(np.eye(N * m), FNu if variant == "lifted" else np.zeros((0, N * m)))
+        if variant == "minkowski":
+            cols = np.r_[0:m, m + n : m + n + N * m]
+            rows = np.r_[0 : FN.shape[0], FN.shape[0] + Fo.shape[0] : G.shape[0]]
+            self._mk_cols, self._mk_rows = cols, rows
+            self._qp1 = StepQP(np.diag(w[cols]), G[np.ix_(rows, cols)])
 
     @classmethod
     def from_design(
@@ -260,40 +323,128 @@ class ImprovedInterpolationControl:
         L = lifted_controllable_set(d.A[0], d.B[0], d.X, d.U, d.Omega, d.N)
         return cls(d.K, d.Omega, L, variant, d.A[0], d.B[0], d.U, solver=solver)
 
-    def _infeasible(self, x: Array) -> InfeasibleError:
-        # gauge of x in the lifted C_N: min lambda s.t. F_N [x; V] <= lambda g_N
-        FN, gN = self.lifted.F_N, self.lifted.g_N
+    def _gauge(self, x: Array) -> tuple[float, Array]:
+        """Gauge of x in the implicit C_N, min lambda s.t. F_N [x; V] <= lambda g_N (HiGHS),
+        and the V of its minimizer."""
+        FN, gN = self._FN, self._gN
         nv = self.N * self.m
         cst = np.zeros(nv + 1)
         cst[-1] = 1.0
         res = solve_lp(cst, np.hstack([FN[:, self.n :], -gN[:, None]]), -FN[:, : self.n] @ x)
-        gam = res.fun if res.status == "optimal" else float("inf")
-        return _outside(x, gam, f"the implicit C_{self.N} (1.17)")
+        if res.status != "optimal" or res.x is None:
+            return float("inf"), np.zeros(nv)
+        return float(res.fun), res.x[:nv]
 
     def control(self, x: ArrayLike) -> ICResult:
+        r"""Algorithm 2 at state x. Inside :math:`\Omega`: u = K x. Else the LP (1.20) (or
+        the Minkowski LP); a fast solver's failure is confirmed cold by HiGHS, and a state
+        whose gauge in the implicit :math:`C_N` is at most 1 + tol is never rejected (on the
+        boundary c = 1 and the split is x itself). The optimal face is then made a point by
+        a strictly convex QP with c fixed at :math:`\min(1, c^* + 10^{-10})`: the same state
+        gives the same input whatever was solved before. The input is returned inside U."""
         t0 = time.perf_counter()
         x_ = check_state(x, self.n, "ImprovedInterpolationControl")
         Fox = self._Fo @ x_
-        if np.all(Fox <= self._go + self.tol):
-            u = self.K @ x_
+        if np.all(Fox <= self._go * (1.0 + self.tol)):
+            u = self.inputs.admissible(self.K @ x_)
             return ICResult(u=u, solve_time=time.perf_counter() - t0, c=0.0, r_v=0.0 * x_, r_o=x_)
-        n, m = self.n, self.m
+        n, m, N = self.n, self.m, self.N
         if self.variant == "lifted":
-            z, _, flag = self._lp.solve(np.concatenate([self._h0, self._go - Fox]))
-            if flag == -1:
-                raise self._infeasible(x_)
-            if flag != 1:  # the message is only formatted on failure (it costs more than the LP)
-                self._lp.require(flag, f"improved IC LP (1.20) at x = {x_}")
-            r_v, c = z[:n], float(z[-1])
-            u = z[n : n + m] + self.K @ (x_ - r_v)  # (1.21)
-            return ICResult(u=u, solve_time=time.perf_counter() - t0, c=c, r_v=r_v, r_o=x_ - r_v)
-        h = np.concatenate([-(self._FNxA @ x_), self._go, self._gu])
-        z, _, flag = self._lp.solve(h)
-        if flag == -1:
-            raise self._infeasible(x_)
-        if flag != 1:  # the message is only formatted on failure (it costs more than the LP)
-            self._lp.require(flag, f"improved IC Minkowski LP (1.22) at x = {x_}")
-        u, r_o, c = z[:m], z[m : m + n], float(z[-1])
+            h = np.concatenate([np.zeros(self._FN.shape[0]), self._go - Fox])
+        else:
+            h = np.concatenate([-(self._FNxA @ x_), self._go, self._gu])
+        z, _, flag = self._lp.solve(h)  # DAQP's "infeasible" is confirmed cold by HiGHS
+        if flag == 1:
+            c_star = min(1.0, max(0.0, float(z[-1])))
+        else:
+            gam, V = self._gauge(x_ if self.variant == "lifted" else self._A @ x_)
+            if self.variant == "minkowski":
+                # no u steers x into C_N: the successor's gauge under the best admissible u
+                gam = self._successor_gauge(x_)
+            if gam > 1 + self.tol:
+                raise _outside(x_, gam, f"the implicit C_{N} (1.17)")
+            # boundary: the feasible set is the point c = 1; build it from the gauge LP
+            c_star = 1.0
+            z = self._boundary_point(x_, V)
+        zr = self._tie_break(x_, h, c_star, z)
+        if self.variant == "lifted":
+            r_v = zr[:n]
+            u = self.inputs.admissible(zr[n : n + m] + self.K @ (x_ - r_v))  # (1.21)
+            return ICResult(
+                u=u, solve_time=time.perf_counter() - t0, c=c_star, r_v=r_v, r_o=x_ - r_v
+            )
+        u = self.inputs.admissible(zr[:m])
+        r_o = zr[m : m + n]
         x_next = self._A @ x_ + self._B @ u
         # the split reported is the successor's: x+ = r_v + r_o
-        return ICResult(u=u, solve_time=time.perf_counter() - t0, c=c, r_v=x_next - r_o, r_o=r_o)
+        return ICResult(
+            u=u, solve_time=time.perf_counter() - t0, c=c_star, r_v=x_next - r_o, r_o=r_o
+        )
+
+    def _successor_gauge(self, x: Array) -> float:
+        """min over u in U of the gauge of A x + B u in the implicit C_N (one HiGHS LP)."""
+        n, m, N = self.n, self.m, self.N
+        FN, gN = self._FN, self._gN
+        FNx, FNu = FN[:, :n], FN[:, n:]
+        Fu, gu = self.inputs._Fg, np.ones(self.inputs._Fg.shape[0])
+        # z = (u, V, lambda)
+        G = np.vstack(
+            [
+                np.hstack([FNx @ self._B, FNu, -gN[:, None]]),
+                np.hstack([Fu, np.zeros((Fu.shape[0], N * m + 1))]),
+            ]
+        )
+        cst = np.zeros(m + N * m + 1)
+        cst[-1] = 1.0
+        res = solve_lp(cst, G, np.concatenate([-(FNx @ self._A @ x), gu]))
+        return float(res.fun) if res.status == "optimal" else float("inf")
+
+    def _boundary_point(self, x: Array, V: Array) -> Array:
+        """A point of the LP at c = 1 (lifted: (x, V, 1)); for the Minkowski variant the
+        successor's split is x+ itself (r_o = 0), with the best admissible input."""
+        n, m, N = self.n, self.m, self.N
+        if self.variant == "lifted":
+            return np.concatenate([x, V, [1.0]])
+        FN, gN = self._FN, self._gN
+        FNx, FNu = FN[:, :n], FN[:, n:]
+        Fu = self.inputs._Fg
+        G = np.vstack(
+            [
+                np.hstack([FNx @ self._B, FNu, -gN[:, None]]),
+                np.hstack([Fu, np.zeros((Fu.shape[0], N * m + 1))]),
+            ]
+        )
+        cst = np.zeros(m + N * m + 1)
+        cst[-1] = 1.0
+        res = solve_lp(cst, G, np.concatenate([-(FNx @ self._A @ x), np.ones(Fu.shape[0])]))
+        zz = res.x if res.x is not None else np.zeros(m + N * m + 1)
+        return np.concatenate([zz[:m], np.zeros(n), zz[m : m + N * m], [1.0]])
+
+    def _tie_break(self, x: Array, h: Array, c_star: float, z_lp: Array) -> Array:
+        """The unique minimizer of the weighted distance to (c x, 0) (lifted) or to
+        (K x, 0, 0) (Minkowski) over the LP's feasible set at c = min(1, c* + delta), all
+        variables but c. Falls back to the LP's own point if the QP fails."""
+        n, m = self.n, self.m
+        c_hat = min(1.0, c_star + TIE_DELTA)
+        hr = h - self._G_c * c_hat
+        if self.variant == "lifted":
+            if c_hat >= 1.0:
+                V, flag = self._qp1.solve(
+                    np.zeros(self.N * m), hr[: self._FN.shape[0]] - self._FN[:, :n] @ x
+                )
+                return np.concatenate([x, V]) if flag == 1 else np.concatenate([x, z_lp[n:-1]])
+            f = np.zeros(self._G_r.shape[1])
+            f[:n] = -c_hat * x
+        else:
+            f = np.zeros(self._G_r.shape[1])
+            f[:m] = -(self.K @ x)
+            if c_hat >= 1.0:
+                cols, rows = self._mk_cols, self._mk_rows
+                zc, flag = self._qp1.solve(self._w[cols] * f[cols], hr[rows])
+                if flag != 1:
+                    return np.array(z_lp[:-1], dtype=float)
+                out = np.zeros(self._G_r.shape[1])
+                out[cols] = zc
+                return out
+        zr, flag = self._qp.solve(self._w * f, hr)
+        return zr if flag == 1 else np.array(z_lp[:-1], dtype=float)

@@ -14,8 +14,10 @@ from ..polytope import Polytope
 from ..sets import MatrixOrVertices, _disturbance, _system, _tightened
 from .base import (
     DEFAULT_LP_SOLVER,
+    InputSet,
     MinkowskiResult,
     StepLP,
+    StepQP,
     VertexResult,
     check_state,
 )
@@ -85,9 +87,17 @@ class VertexControl:
         mk = MinkowskiControl(As, Bs, self.C_N, U, W, D, tie_break="none", solver="highs", tol=1e-7)
         Uv = np.empty((V.shape[0], m))
         lam = np.empty(V.shape[0])
+        self.U = U.minimal()
+        self.inputs = InputSet(*self.U._normalized[:2])
+        Ft, gt = _tightened(self.C_N, *_disturbance(W, D, n))
         for k, v in enumerate(V):
-            r = mk.control(v)
-            Uv[k], lam[k] = r.u, r.gauge
+            # the LP's input made exactly admissible, and the successor's (worst-case) gauge
+            # recomputed from it, not taken from the LP's lambda (HiGHS' 1e-7 tolerance)
+            Uv[k] = self.inputs.admissible(mk.control(v).u)
+            lam[k] = max(
+                float(np.max((Ft @ (Ai @ v + Bi @ Uv[k]) + (g - gt)) / g))
+                for Ai, Bi in zip(As, Bs, strict=True)
+            )
         if np.max(lam) > 1 + 1e-7:
             k = int(np.argmax(lam))
             raise IcmpcError(
@@ -169,7 +179,7 @@ class VertexControl:
         if gam > 1 + self.tol:
             raise _outside(x_, gam, "C_N")
         s = self.region(x_)
-        u = np.zeros(self.m) if s < 0 else self._K[s] @ x_
+        u = np.zeros(self.m) if s < 0 else self.inputs.admissible(self._K[s] @ x_)
         return VertexResult(u=u, solve_time=time.perf_counter() - t0, gauge=gam, region=s)
 
 
@@ -190,8 +200,9 @@ class MinkowskiControl:
       :math:`\|u\|_\infty`, by 2m more LPs that maximize :math:`\pm u_k`. It can chatter
       between :math:`\pm u_{max}` on such plateaus (seen on the seed's system).
     - ``"lqr"`` (default when ``K`` is given): the input closest to the LQR input K x,
-      :math:`\min \|u - Kx\|_1`, by one more LP in (u, lambda, t). It removes the
-      chattering and becomes u = K x near the origin.
+      :math:`\min \|u - Kx\|_2^2` with :math:`\lambda = \lambda^* + 10^{-10}`, a strictly
+      convex QP: its minimizer is unique, so the same state gives the same input whatever was
+      solved before. It removes the chattering and becomes u = K x near the origin.
     - ``"none"``: the first LP's input.
     """
 
@@ -254,21 +265,10 @@ class MinkowskiControl:
                 for k in range(m)
                 for s in (1.0, -1.0)
             ]
-        elif tie_break == "lqr":  # min sum t s.t. -t <= u - K x <= t: z = (u, lambda, t)
-            Im = np.eye(m)
-            Gl = np.vstack(
-                [
-                    np.hstack([Gt, np.zeros((Gt.shape[0], m))]),
-                    np.hstack([Im, np.zeros((m, 1)), -Im]),
-                    np.hstack([-Im, np.zeros((m, 1)), -Im]),
-                ]
-            )
-            cl = np.concatenate([np.zeros(m + 1), np.ones(m)])
-            self._tie = [
-                StepLP(
-                    cl, Gl, np.concatenate([lb, np.zeros(m)]), np.full(2 * m + 1, np.inf), solver
-                )
-            ]
+        elif tie_break == "lqr":  # min |u - K x|_2^2 with lambda fixed: a unique u
+            self._tie_qp = StepQP(np.eye(m), G[:, :m])
+            self._G_lam = G[:, m]
+        self.inputs = InputSet(Fu, gu)
 
     def control(self, x: ArrayLike) -> MinkowskiResult:
         """Minkowski control of x ∈ C; raises InfeasibleError outside C."""
@@ -282,16 +282,15 @@ class MinkowskiControl:
         if flag != 1:  # the message is only formatted on failure (it costs more than the LP)
             self._lp.require(flag, f"Minkowski control LP (C.1/C.2) at x = {x_}")
         u, lam = z[: self.m], float(z[self.m])
-        if self.tie_break == "lqr":
-            assert self.K is not None
-            Kx = self.K @ x_
-            zt, _, ft = self._tie[0].solve(np.concatenate([h, [lam + 1e-9], Kx, -Kx]))
+        if self.tie_break == "lqr" and self.K is not None:
+            ut, ft = self._tie_qp.solve(-(self.K @ x_), h - self._G_lam * (lam + 1e-10))
             if ft == 1:
-                u = zt[: self.m]
+                u = ut
         elif self.tie_break == "max_norm":
             ht = np.concatenate([h, [lam + 1e-9]])
             for lp in self._tie:
                 zt, _, ft = lp.solve(ht)
                 if ft == 1 and np.max(np.abs(zt[: self.m])) > np.max(np.abs(u)) + 1e-12:
                     u = zt[: self.m]
-        return MinkowskiResult(u=np.array(u), solve_time=time.perf_counter() - t0, gauge=lam)
+        u = self.inputs.admissible(np.array(u, dtype=float))
+        return MinkowskiResult(u=u, solve_time=time.perf_counter() - t0, gauge=lam)
