@@ -26,23 +26,30 @@ benchmarks are stated.
 from __future__ import annotations
 
 import functools
+from dataclasses import dataclass
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from .errors import DimensionError
 from .polytope import Polytope
+from .references import Circle, FigureEight, Reference, Sinusoid, StraightLine
 
 __all__ = [
     "DEFAULT_DT",
+    "ReferenceRange",
+    "TrackingModel",
     "body_velocity",
     "line_error",
     "polytopic_error_model",
+    "reference_range",
+    "robot_frame_error",
     "seed_constraints",
     "straight_line_error_model",
     "tracking_error_jacobians",
     "tracking_error_model",
     "tracking_error_prediction",
+    "tracking_model",
     "unicycle_rhs",
     "unicycle_step",
     "wheel_speeds",
@@ -255,3 +262,324 @@ def _tril(N: int) -> Array:
     low = np.tril(np.ones((N, N)))
     low.setflags(write=False)
     return low
+
+
+# ---------------------------------------------------------------------- robot-frame error (IC)
+def robot_frame_error(pose: ArrayLike, ref_pose: ArrayLike) -> Array:
+    r"""The robot-frame tracking error (Kanayama et al., 1990) of poses (rows) against
+    reference poses:
+
+    .. math::
+
+        e_1 = \cos\theta\,(x_r - x) + \sin\theta\,(y_r - y), \quad
+        e_2 = -\sin\theta\,(x_r - x) + \cos\theta\,(y_r - y), \quad
+        e_3 = \theta_r - \theta
+
+    (along-track, lateral, heading; :math:`e_3` wrapped to :math:`(-\pi, \pi]`). Works on one
+    pose (shape (3,)) or on K poses (shape (K, 3))."""
+    p = np.asarray(pose, dtype=float)
+    r = np.asarray(ref_pose, dtype=float)
+    if p.shape[-1:] != (3,) or r.shape[-1:] != (3,):
+        raise DimensionError(
+            f"robot_frame_error expects poses (x, y, theta), got shapes {p.shape} and {r.shape}"
+        )
+    dx, dy = r[..., 0] - p[..., 0], r[..., 1] - p[..., 1]
+    c, s = np.cos(p[..., 2]), np.sin(p[..., 2])
+    return np.stack([c * dx + s * dy, -s * dx + c * dy, wrap_angle(r[..., 2] - p[..., 2])], -1)
+
+
+@dataclass(frozen=True)
+class ReferenceRange:
+    r"""What a robust tracking design needs of a reference: the ranges of its speed
+    :math:`v_r` and turn rate :math:`\omega_r`, and bounds on their rates of change
+    :math:`|\dot v_r|`, :math:`|\dot\omega_r|` (zero for the line and the circle)."""
+
+    v_min: float
+    v_max: float
+    omega_min: float
+    omega_max: float
+    dv_max: float = 0.0
+    domega_max: float = 0.0
+
+    @property
+    def omega_mid(self) -> float:
+        return 0.5 * (self.omega_min + self.omega_max)
+
+
+def reference_range(reference: Reference, samples: int = 200_001) -> ReferenceRange:
+    r"""The (v_r, omega_r) ranges of a reference, and bounds on their rates of change.
+
+    Line and circle: exact (constant speed and turn rate). Figure eight and sinusoid: over
+    one period, from ``samples`` samples; each range is widened by the sampling gap, the
+    sample spacing h times half the largest difference quotient of the sampled function
+    (a bound on what the maximum between two samples can add, for these smooth periodic
+    references); :math:`\dot v_r`, :math:`\dot\omega_r` by central differences with the same
+    widening."""
+    if isinstance(reference, StraightLine):
+        return ReferenceRange(reference.speed, reference.speed, 0.0, 0.0)
+    if isinstance(reference, Circle):
+        w = reference.speed / reference.radius
+        return ReferenceRange(reference.speed, reference.speed, w, w)
+    if isinstance(reference, FigureEight):
+        period = reference.period
+    elif isinstance(reference, Sinusoid):
+        period = reference.wavelength / reference.speed
+    else:
+        raise DimensionError(
+            f"reference_range knows StraightLine, Circle, FigureEight and Sinusoid, got "
+            f"{type(reference).__name__}"
+        )
+    if int(samples) != samples or samples < 1001:
+        raise DimensionError(f"samples must be an integer >= 1001, got {samples}")
+    t = np.linspace(0.0, period, int(samples))
+    h = float(t[1] - t[0])
+    s = reference.sample(t)
+
+    def widened(f: Array) -> tuple[float, float, Array]:
+        d = np.gradient(f, h)
+        pad = 0.5 * h * float(np.max(np.abs(d)))
+        return float(np.min(f)) - pad, float(np.max(f)) + pad, d
+
+    v_lo, v_hi, dv = widened(s.v)
+    w_lo, w_hi, dw = widened(s.omega)
+    ddv, ddw = np.gradient(dv, h), np.gradient(dw, h)
+    dv_max = float(np.max(np.abs(dv))) + 0.5 * h * float(np.max(np.abs(ddv)))
+    dw_max = float(np.max(np.abs(dw))) + 0.5 * h * float(np.max(np.abs(ddw)))
+    return ReferenceRange(max(v_lo, 0.0), v_hi, w_lo, w_hi, dv_max, dw_max)
+
+
+def _sinc(x: ArrayLike) -> Array:
+    """sin(x)/x (unnormalized), analytic at 0."""
+    return np.sinc(np.asarray(x) / np.pi)
+
+
+def _max_abs_trig(P: Array, Q: Array, E: float) -> Array:
+    r""":math:`\max_{|e| \le E} |P\cos e + Q\sin e|` exactly (E < pi/2): the endpoints, and
+    the amplitude :math:`\sqrt{P^2 + Q^2}` where the maximizing angle lies inside."""
+    ends = np.maximum(np.abs(P * np.cos(E) + Q * np.sin(E)), np.abs(P * np.cos(E) - Q * np.sin(E)))
+    psi = np.arctan2(Q, P)  # P cos e + Q sin e = rho cos(e - psi)
+    psi2 = np.where(psi > 0, psi - np.pi, psi + np.pi)  # the other extremum, |.| the same
+    inside = (np.abs(psi) <= E) | (np.abs(psi2) <= E)
+    return np.where(inside, np.hypot(P, Q), ends)
+
+
+@dataclass(frozen=True)
+class TrackingModel:
+    r"""The robot-frame tracking error with both inputs as a polytopic (LPV) model with an
+    additive disturbance, sound for the exact unicycle step (the tracking IC).
+
+    Error and exact dynamics (Kanayama et al., 1990), :math:`e = (e_1, e_2, e_3)` of
+    :func:`robot_frame_error`:
+
+    .. math::
+
+        \dot e_1 = \omega e_2 - v + v_r\cos e_3, \quad
+        \dot e_2 = -\omega e_1 + v_r\sin e_3, \quad \dot e_3 = \omega_r - \omega.
+
+    Inputs by feed-forward transformation: :math:`u_1 = v_r\cos e_3 - v`,
+    :math:`u_2 = \omega_r - \omega` (so :math:`v = v_r\cos e_3 - u_1`,
+    :math:`\omega = \omega_r - u_2`, :meth:`plant_inputs`). Exact step over :math:`\Delta t`
+    with (v, omega) held and a reference of constant :math:`(v_r, \omega_r)`,
+    :math:`\varphi = \omega\Delta t`, :math:`\varphi_r = \omega_r\Delta t`,
+    :math:`b = \varphi_r/2 - \varphi`, :math:`\mathrm{sinc}\,x = \sin x / x`:
+
+    .. math::
+
+        e_{12}^+ = R(-\varphi)\,e_{12} + \Delta t\, v_r\,\mathrm{sinc}(\varphi_r/2)
+        \begin{bmatrix}\cos(e_3 + b)\\ \sin(e_3 + b)\end{bmatrix}
+        - \Delta t\,(v_r\cos e_3 - u_1)
+        \begin{bmatrix}\mathrm{sinc}\,\varphi \\ -(1-\cos\varphi)/\varphi\end{bmatrix},
+        \qquad e_3^+ = e_3 + \Delta t\, u_2.
+
+    LPV model, :math:`e^+ = A(\omega, \sigma) e + B(\omega) u + w`, with the scheduling
+    parameters :math:`\omega \in [\omega_{min}, \omega_{max}]` (the robot's turn rate) and
+    :math:`\sigma = v_r \sin(e_3)/e_3 \in [v_{r,min}\,\mathrm{sinc}(e_{3,max}), v_{r,max}]`:
+
+    .. math::
+
+        A = \begin{bmatrix} 1 & \omega\Delta t & \Delta t^2 (\omega - \bar\omega_r/2)\sigma \\
+        -\omega\Delta t & 1 & \Delta t\,\sigma \\ 0 & 0 & 1 \end{bmatrix}, \qquad
+        B = \begin{bmatrix} \Delta t & 0 \\ -\omega\Delta t^2/2 & 0 \\ 0 & \Delta t
+        \end{bmatrix},
+
+    (:math:`\bar\omega_r` the middle of the reference's turn-rate range). A and B are
+    bilinear in :math:`(\omega, \sigma)`, so the four corner systems :math:`(A_i, B_i)` hold
+    every parameter value exactly (bilinear interpolation weights are convex weights). The
+    remainder :math:`w = e^+_{exact} - A e - B u` is bounded componentwise by
+    :attr:`w_max`, computed (not sampled) in :func:`tracking_model`: a sum of terms in
+    :math:`(\varphi, \varphi_r)` alone (the dependence on :math:`e_1, e_2, u_1, v_r` is
+    linear, on :math:`e_3` a sinusoid maximized exactly), maximized over a grid and
+    widened by a Lipschitz bound times the grid spacing; plus, for references whose
+    :math:`(v_r, \omega_r)` change along a step, :math:`\Delta t^2 |\dot v_r|/2 +
+    v_{r,max}\Delta t^3|\dot\omega_r|/6` in :math:`e_1, e_2` and
+    :math:`\Delta t^2|\dot\omega_r|/2` in :math:`e_3`.
+
+    Constraints: :math:`X = \{|e_i| \le e_{i,max}\}` (:math:`e_{3,max} < \pi/2`), and the
+    box on (v, omega) becomes the box U on u, tightened over :math:`e_3` and the
+    reference's ranges: :math:`u_1 \in [v_{r,max} - v_{max}, v_{r,min}\cos e_{3,max} -
+    v_{min}]`, :math:`u_2 \in [\omega_{r,max} - \omega_{max}, \omega_{r,min} -
+    \omega_{min}]`; any u in U gives (v, omega) inside their bounds.
+    """
+
+    dt: float
+    e_max: Array
+    v_bounds: tuple[float, float]
+    omega_bounds: tuple[float, float]
+    reference: ReferenceRange
+    A: list[Array]
+    B: list[Array]
+    X: Polytope
+    U: Polytope
+    W: Polytope
+    w_max: Array
+    sigma_bounds: tuple[float, float]
+
+    @property
+    def D(self) -> Array:
+        """The disturbance enters every state: D = I."""
+        return np.eye(3)
+
+    def transformed_inputs(
+        self, e: ArrayLike, v_r: float, omega_r: float, v: float, omega: float
+    ) -> Array:
+        """u = (v_r cos e3 - v, omega_r - omega)."""
+        e_ = np.asarray(e, dtype=float)
+        return np.array([v_r * np.cos(e_[2]) - v, omega_r - omega])
+
+    def plant_inputs(self, e: ArrayLike, v_r: float, omega_r: float, u: ArrayLike) -> Array:
+        """(v, omega) = (v_r cos e3 - u1, omega_r - u2): the feed-forward added back."""
+        e_ = np.asarray(e, dtype=float)
+        u_ = np.asarray(u, dtype=float)
+        return np.array([v_r * np.cos(e_[2]) - u_[0], omega_r - u_[1]])
+
+    def weights(self, omega: ArrayLike, sigma: ArrayLike) -> Array:
+        """Convex weights of the four corner systems for parameters (omega, sigma) (rows):
+        bilinear interpolation, order (omega_min, sigma_min), (omega_min, sigma_max),
+        (omega_max, sigma_min), (omega_max, sigma_max)."""
+        w0, w1 = self.omega_bounds
+        s0, s1 = self.sigma_bounds
+        a = (np.asarray(omega, dtype=float) - w0) / (w1 - w0)
+        b = (np.asarray(sigma, dtype=float) - s0) / (s1 - s0) if s1 > s0 else 0.0 * a
+        return np.stack([(1 - a) * (1 - b), (1 - a) * b, a * (1 - b), a * b], -1)
+
+
+def tracking_model(
+    reference: ReferenceRange,
+    dt: float = DEFAULT_DT,
+    e_max: ArrayLike = (1.0, 1.0, 1.0),
+    v_bounds: tuple[float, float] = (0.0, 2.0),
+    omega_bounds: tuple[float, float] = (-0.5, 0.5),
+    grid: int = 2001,
+) -> TrackingModel:
+    """The sound LPV embedding of :class:`TrackingModel` for a reference's ranges.
+
+    Raises
+    ------
+    DimensionError
+        On a bad sampling time, error box or input bounds, or bounds that leave no room for
+        feedback around the reference's feed-forward (the tightened U must contain 0 in its
+        interior: e.g. v_max must exceed the reference's largest speed).
+    """
+    _check_dt(dt)
+    em = np.asarray(e_max, dtype=float).reshape(-1)
+    if em.shape != (3,) or not np.all(np.isfinite(em)) or np.any(em <= 0):
+        raise DimensionError(f"e_max must be 3 positive numbers, got {e_max!r}")
+    if em[2] >= np.pi / 2:
+        raise DimensionError(f"e_max[2] (heading) must be below pi/2, got {em[2]}")
+    v0, v1 = (float(b) for b in v_bounds)
+    w0, w1 = (float(b) for b in omega_bounds)
+    if not (np.isfinite([v0, v1, w0, w1]).all() and v0 < v1 and w0 < w1):
+        raise DimensionError(f"bad input bounds v in {v_bounds}, omega in {omega_bounds}")
+    r = reference
+    E = float(em[2])
+    u1 = (r.v_max - v1, r.v_min * np.cos(E) - v0)
+    u2 = (r.omega_max - w1, r.omega_min - w0)
+    for name, (lo, hi), fix in (
+        (
+            "u1 = v_r cos e3 - v",
+            u1,
+            "v_max above the reference's top speed and v_min below v_r,min cos(e3_max)",
+        ),
+        (
+            "u2 = omega_r - omega",
+            u2,
+            "the omega bounds strictly around the reference's turn-rate range",
+        ),
+    ):
+        if not lo < 0 < hi:
+            raise DimensionError(
+                f"no room for feedback: {name} must range over an interval around 0, got "
+                f"[{lo:.4g}, {hi:.4g}] for this reference; choose {fix}"
+            )
+    s0, s1 = r.v_min * float(_sinc(E)), r.v_max
+    wbar = r.omega_mid
+    As, Bs = [], []
+    for w in (w0, w1):
+        for sg in (s0, s1):
+            As.append(
+                np.array(
+                    [
+                        [1.0, w * dt, dt * dt * (w - wbar / 2) * sg],
+                        [-w * dt, 1.0, dt * sg],
+                        [0.0, 0.0, 1.0],
+                    ]
+                )
+            )
+            Bs.append(np.array([[dt, 0.0], [-w * dt * dt / 2, 0.0], [0.0, dt]]))
+    # the remainder bound over (phi, phi_r); e1, e2, u1 enter linearly, v_r as a factor
+    phi = np.linspace(w0 * dt, w1 * dt, int(grid))
+    nr = 1 if r.omega_max == r.omega_min else max(2, int(grid) // 10)
+    phr = np.linspace(r.omega_min * dt, r.omega_max * dt, nr)
+    F, Fr = np.meshgrid(phi, phr, indexing="ij")
+    b = Fr / 2 - F
+    sr = _sinc(Fr / 2)
+    u1m = max(abs(u1[0]), abs(u1[1]))
+    one_m_cos_over = np.where(np.abs(F) > 1e-8, (1 - np.cos(F)) / np.where(F == 0, 1, F), F / 2)
+    P1 = sr * np.cos(b) - _sinc(F)
+    Q1 = -sr * np.sin(b) - (F - wbar * dt / 2)
+    P2 = sr * np.sin(b) + one_m_cos_over
+    Q2 = sr * np.cos(b) - 1
+    g1 = (
+        np.abs(np.cos(F) - 1) * em[0]
+        + np.abs(np.sin(F) - F) * em[1]
+        + dt * np.abs(_sinc(F) - 1) * u1m
+        + dt * r.v_max * _max_abs_trig(P1, Q1, E)
+    )
+    g2 = (
+        np.abs(np.sin(F) - F) * em[0]
+        + np.abs(np.cos(F) - 1) * em[1]
+        + dt * np.abs(F / 2 - one_m_cos_over) * u1m
+        + dt * r.v_max * _max_abs_trig(P2, Q2, E)
+    )
+    # Lipschitz bound of g1, g2 in (phi, phi_r) for |phi|, |phi_r| <= 1: the e- and u-terms
+    # change at most by (e1m + e2m + dt u1m) per unit of phi, the v_r-terms by 3 dt v_r,max
+    # per unit of phi or phi_r (|dP/d.|, |dQ/d.| <= 1.5 each)
+    if max(abs(w0), abs(w1), abs(r.omega_min), abs(r.omega_max)) * dt > 1:
+        raise DimensionError("turn rates times dt must stay within 1 rad per step")
+    L = em[0] + em[1] + dt * u1m + 3 * dt * r.v_max
+    hstep = (phi[1] - phi[0]) + (phr[1] - phr[0] if nr > 1 else 0.0)
+    pad = L * hstep / 2
+    w_ref_p = dt * dt * r.dv_max / 2 + r.v_max * dt**3 * r.domega_max / 6
+    w_max = np.array(
+        [
+            float(g1.max()) + pad + w_ref_p,
+            float(g2.max()) + pad + w_ref_p,
+            dt * dt * r.domega_max / 2,
+        ]
+    )
+    # a box; flat (e3 exact) for constant (v_r, omega_r), which the polytope core handles
+    W = Polytope(np.vstack([np.eye(3), -np.eye(3)]), np.concatenate([w_max, w_max]))
+    return TrackingModel(
+        dt=float(dt),
+        e_max=em,
+        v_bounds=(v0, v1),
+        omega_bounds=(w0, w1),
+        reference=r,
+        A=As,
+        B=Bs,
+        X=Polytope.from_box(-em, em),
+        U=Polytope.from_box([u1[0], u2[0]], [u1[1], u2[1]]),
+        W=W,
+        w_max=w_max,
+        sigma_bounds=(s0, s1),
+    )
