@@ -30,7 +30,7 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from ._lp import solve_lp
-from .errors import ConvergenceError, DimensionError, EmptySetError, IcmpcError
+from .errors import ConvergenceError, DimensionError, EmptySetError, IcmpcError, InfeasibleError
 from .polytope import Polytope
 
 __all__ = [
@@ -39,11 +39,13 @@ __all__ = [
     "certify_invariance",
     "controllable_set",
     "controllable_sets",
+    "inner_controllable_sets",
     "lifted_controllable_set",
     "lqr_invariant_set",
     "max_controlled_invariant_set",
     "max_invariant_set",
     "pre_set",
+    "sphere_directions",
 ]
 
 Array = NDArray[np.float64]
@@ -608,3 +610,98 @@ def certify_invariance(
             viol[k] = res.fun
     k = int(np.argmax(viol))
     return Certificate(float(viol[k]), V[k].copy(), int(V.shape[0]))
+
+
+# ---------------------------------------------------------------------- complexity control
+#: relative margin of the support-point LPs of :func:`inner_controllable_sets`
+INNER_MARGIN = 1e-6
+
+def sphere_directions(n: int, k: int) -> Array:
+    """k unit directions spread over the sphere in R^n, deterministic: the 2n signed axes,
+    then (n = 3) a Fibonacci lattice, or (other n) seeded Gaussian directions."""
+    if int(n) != n or n < 1 or isinstance(n, bool):
+        raise DimensionError(f"n must be a positive integer, got {n!r}")
+    if int(k) != k or k < 2 * n or isinstance(k, bool):
+        raise DimensionError(f"directions must be an integer >= 2n = {2 * n}, got {k!r}")
+    axes = np.vstack([np.eye(n), -np.eye(n)])
+    rest = int(k) - 2 * n
+    if rest == 0:
+        return axes
+    if n == 3:
+        i = np.arange(rest) + 0.5
+        z = 1 - 2 * i / rest
+        phi = np.pi * (1 + 5**0.5) * i
+        r = np.sqrt(1 - z * z)
+        extra = np.column_stack([r * np.cos(phi), r * np.sin(phi), z])
+    elif n == 1:
+        extra = np.zeros((0, 1))
+    else:
+        extra = np.random.default_rng(0).normal(size=(rest, n))
+        extra /= np.linalg.norm(extra, axis=1)[:, None]
+    return np.vstack([axes, extra])
+
+
+def inner_controllable_sets(
+    A: MatrixOrVertices,
+    B: MatrixOrVertices,
+    X: Polytope,
+    U: Polytope,
+    target: Polytope,
+    N: int,
+    W: Polytope | None = None,
+    D: ArrayLike | None = None,
+    directions: int = 150,
+) -> list[Polytope]:
+    r"""Inner approximations :math:`\hat C_0 = \Omega \subseteq \hat C_1 \subseteq \dots
+    \subseteq \hat C_N` of the (robust) N-step controllable sets, with bounded complexity
+    (Algorithm 6 with a hull step).
+
+    :math:`\hat C_k` is the convex hull of the support points of the exact one-step set
+    :math:`\mathrm{Pre}(\hat C_{k-1}) \cap X` in ``directions`` fixed directions (one LP in
+    (x, u) each, no projection) and of the vertices of :math:`\hat C_{k-1}`. Every point used
+    lies in the convex set :math:`\mathrm{Pre}(\hat C_{k-1}) \cap X` (the vertices of
+    :math:`\hat C_{k-1}` too: by induction, from :math:`\Omega \subseteq \mathrm{Pre}(\Omega)`
+    for a (robustly) invariant target), so the guarantee of the exact sets holds: every
+    state of :math:`\hat C_k` is robustly steered into :math:`\hat C_{k-1}` by one admissible
+    input, hence into the target in k steps, and :math:`\hat C_{k-1} \subseteq \hat C_k`
+    (nested, as interpolation control needs). The cost per step is ``directions`` small LPs
+    and one hull, whatever k: the exact sets' facet count grows with k (issue 7 measured
+    112 ... 1060 facets for k = 1 ... 5 on the tracking model).
+
+    Raises
+    ------
+    InfeasibleError
+        If some step's set is empty (the target cannot be reached at all).
+    """
+    As, Bs = _system(A, B)
+    if Bs is None:
+        raise DimensionError("inner_controllable_sets needs the input matrices B")
+    n, m = Bs[0].shape
+    _check_set(X, n, "X")
+    _check_set(U, m, "U")
+    _check_set(target, n, "target")
+    if int(N) != N or N < 1 or isinstance(N, bool):
+        raise DimensionError(f"N must be a positive integer, got {N!r}")
+    Wp, Dp = _disturbance(W, D, n)
+    dirs = sphere_directions(n, directions)
+    Fx, gx, _ = X.minimal()._normalized
+    sets = [target.minimal()]
+    for k in range(1, int(N) + 1):
+        F, g = _pre_rows(sets[-1], As, Bs, U, Wp, Dp)
+        F = np.vstack([F, np.hstack([Fx, np.zeros((Fx.shape[0], m))])])
+        g = np.concatenate([g, gx])
+        # the LPs see the rows tightened by INNER_MARGIN (relative), far above HiGHS'
+        # feasibility tolerance (1e-7 absolute on these unit-scale rows): the support points
+        # then satisfy the exact rows, and the hull is inside the exact one-step set
+        g_in = g - INNER_MARGIN * (1.0 + np.abs(g))
+        pts = [sets[-1].vertices]
+        for d in dirs:
+            res = solve_lp(-np.concatenate([d, np.zeros(m)]), F, g_in)
+            if res.status != "optimal" or res.x is None:
+                raise InfeasibleError(
+                    f"the one-step set of C_{k - 1} is empty or unbounded ({res.status}): "
+                    "the target cannot be reached robustly"
+                )
+            pts.append(res.x[None, :n])
+        sets.append(Polytope.from_vertices(np.vstack(pts)).minimal())
+    return sets

@@ -27,7 +27,7 @@ from numpy.typing import ArrayLike, NDArray
 from .control.base import ICResult, MPCResult
 from .control.mpc import MPC
 from .errors import DimensionError, InfeasibleError
-from .models import line_error, unicycle_step, wrap_angle
+from .models import TrackingModel, line_error, robot_frame_error, unicycle_step, wrap_angle
 from .references import Reference, RefSamples, StraightLine
 from .sets import MatrixOrVertices, _system
 
@@ -159,6 +159,7 @@ def simulate_tracking(
     dt: float,
     speed: float | None = None,
     on_infeasible: Literal["raise", "freeze"] = "raise",
+    model: TrackingModel | None = None,
 ) -> Trajectory:
     r"""Tracking with the nonlinear unicycle (exact integration).
 
@@ -168,13 +169,20 @@ def simulate_tracking(
       :func:`~icmpc.models.line_error` :math:`[e_1, e_2]` and returns :math:`\omega`; the robot
       drives at the constant ``speed`` (default: the reference speed), the v of (1.4). The
       reference must then be a :class:`~icmpc.references.StraightLine`.
+    - With ``model`` (a :class:`~icmpc.models.TrackingModel`), the tracking IC: the
+      controller gets the robot-frame error :func:`~icmpc.models.robot_frame_error`
+      :math:`e = (e_1, e_2, e_3)` and returns the transformed input u; the reference's
+      feed-forward is added back, :math:`(v, \omega) = (v_r\cos e_3 - u_1, \omega_r - u_2)`
+      (:meth:`~icmpc.models.TrackingModel.plant_inputs`). Any reference. The trajectory's
+      ``error`` holds e.
     """
     if int(steps) != steps or steps < 1:
         raise DimensionError(f"steps must be a positive integer, got {steps}")
     if on_infeasible not in ("raise", "freeze"):
         raise DimensionError(f"on_infeasible must be 'raise' or 'freeze', got {on_infeasible!r}")
     is_mpc = isinstance(ctrl, MPC)
-    if not is_mpc and not isinstance(reference, StraightLine):
+    tracking = model is not None and not is_mpc
+    if not is_mpc and not tracking and not isinstance(reference, StraightLine):
         raise DimensionError(
             "the IC controllers track a straight line (Section 1.4.2); give a StraightLine "
             f"reference, or use MPC for a {type(reference).__name__}"
@@ -193,6 +201,9 @@ def simulate_tracking(
         if is_mpc:
             e = _pose_error(p, window, 0)
             return ctrl.control(p, window, step=k), e
+        if tracking:
+            e = robot_frame_error(p, window.pose[0])
+            return ctrl.control(e), e
         assert isinstance(reference, StraightLine)
         e = line_error(p, (window.x[0], window.y[0]), reference.heading)
         return ctrl.control(e), e
@@ -220,7 +231,13 @@ def simulate_tracking(
                     f"step {k}: infeasible even with the reference frozen: {err2}"
                 ) from err2
         u = np.atleast_1d(r.u)
-        u_plant = u if is_mpc else np.array([v_robot, float(u[0])])
+        if is_mpc:
+            u_plant = u
+        elif tracking:
+            assert model is not None
+            u_plant = model.plant_inputs(e, float(win.v[0]), float(win.omega[0]), u)
+        else:
+            u_plant = np.array([v_robot, float(u[0])])
         refs.append(win.pose[0])
         errs.append(e)
         us.append(u_plant)
@@ -233,6 +250,8 @@ def simulate_tracking(
     refs.append(last.pose[0])
     if is_mpc:
         errs.append(_pose_error(pose, last, 0))
+    elif tracking:
+        errs.append(robot_frame_error(pose, last.pose[0]))
     else:
         assert isinstance(reference, StraightLine)
         errs.append(line_error(pose, (last.x[0], last.y[0]), reference.heading))

@@ -4,6 +4,8 @@
 - :class:`VertexControl` (Appendix B), :class:`MinkowskiControl` (Appendix C)
 - :class:`InterpolationControl` (Algorithm 1, nominal and robust),
   :class:`ImprovedInterpolationControl` (Algorithm 2: lifted (1.20)-(1.21), Minkowski (1.22))
+- :func:`design_tracking_ic`: the tracking IC on the robot-frame error (both inputs,
+  curved references, robust for the exact unicycle step)
 - :class:`MPC` (eqs. (2.5)-(2.11); ``prediction="frozen"`` is MPC1, ``"time-varying"`` MPC2)
 """
 
@@ -16,7 +18,13 @@ from .base import (
     MPCResult,
     VertexResult,
 )
-from .interpolation import ICDesign, ImprovedInterpolationControl, InterpolationControl, design_ic
+from .interpolation import (
+    ICDesign,
+    ImprovedInterpolationControl,
+    InterpolationControl,
+    design_ic,
+    design_tracking_ic,
+)
 from .lqr import LQR, dlqr
 from .mpc import MPC, condense, condense_loop
 from .vertex import MinkowskiControl, VertexControl
@@ -39,5 +47,6 @@ __all__ = [
     "condense",
     "condense_loop",
     "design_ic",
+    "design_tracking_ic",
     "dlqr",
 ]

@@ -12,12 +12,14 @@ from numpy.typing import ArrayLike, NDArray
 
 from .._lp import solve_lp
 from ..errors import DimensionError
+from ..models import TrackingModel
 from ..polytope import Polytope
 from ..sets import (
     LiftedSet,
     MatrixOrVertices,
     _system,
     controllable_set,
+    inner_controllable_sets,
     lifted_controllable_set,
     lqr_invariant_set,
 )
@@ -25,7 +27,13 @@ from .base import DEFAULT_LP_SOLVER, ICResult, InputSet, StepLP, StepQP, check_s
 from .lqr import dlqr
 from .vertex import VertexControl, _outside
 
-__all__ = ["ICDesign", "ImprovedInterpolationControl", "InterpolationControl", "design_ic"]
+__all__ = [
+    "ICDesign",
+    "ImprovedInterpolationControl",
+    "InterpolationControl",
+    "design_ic",
+    "design_tracking_ic",
+]
 
 Array = NDArray[np.float64]
 
@@ -46,6 +54,49 @@ class ICDesign:
     N: int
     X: Polytope
     U: Polytope
+    W: Polytope | None = None
+    D: Array | None = None
+
+
+def design_tracking_ic(
+    model: TrackingModel,
+    N: int = 20,
+    Q: ArrayLike = (1.0, 1.0, 0.5),
+    R: ArrayLike = (0.1, 0.1),
+    directions: int = 150,
+) -> ICDesign:
+    r"""The tracking IC's offline part on the robot-frame error model
+    (:class:`~icmpc.models.TrackingModel`, four corner systems and the remainder box W):
+    K by :func:`~icmpc.control.dlqr` on the centre system (the mean of the corners, the
+    middle of the parameter box), :math:`\Omega` the maximal robust invariant set of
+    u = K x (Algorithm 5 with W), and :math:`C_N` the inner approximation of the robust
+    N-step controllable set (:func:`~icmpc.sets.inner_controllable_sets`, Algorithm 6 with
+    a hull step): every state of :math:`C_N` is robustly steered into :math:`\Omega` in N
+    steps for the exact unicycle step, because the model's embedding is sound. ``Q`` and
+    ``R`` are diagonals (or matrices)."""
+    Q_ = np.asarray(Q, dtype=float)
+    R_ = np.asarray(R, dtype=float)
+    Q_ = np.diag(Q_) if Q_.ndim == 1 else Q_
+    R_ = np.diag(R_) if R_.ndim == 1 else R_
+    Am = sum(model.A) / len(model.A)
+    Bm = sum(model.B) / len(model.B)
+    K = dlqr(Am, Bm, Q_, R_)
+    Omega = lqr_invariant_set(model.A, model.B, K, model.X, model.U, model.W, model.D)
+    C = inner_controllable_sets(
+        model.A, model.B, model.X, model.U, Omega, N, model.W, model.D, directions
+    )
+    return ICDesign(
+        list(model.A),
+        list(model.B),
+        K,
+        Omega,
+        C[-1],
+        int(N),
+        model.X,
+        model.U,
+        model.W,
+        model.D,
+    )
 
 
 def design_ic(
@@ -143,7 +194,7 @@ class InterpolationControl:
     @classmethod
     def from_design(cls, d: ICDesign, solver: str = DEFAULT_LP_SOLVER) -> InterpolationControl:
         """Algorithm 1 with the design's sets and a (robust) vertex control on its C_N."""
-        vc = VertexControl(d.A, d.B, d.C_N, d.U)
+        vc = VertexControl(d.A, d.B, d.C_N, d.U, d.W, d.D)
         return cls(d.K, d.Omega, d.C_N, vc, solver=solver)
 
     def coefficient(self, x: ArrayLike) -> float:

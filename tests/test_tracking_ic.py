@@ -1,0 +1,112 @@
+"""The tracking IC (issue 7): robust IC on the robot-frame error model, both inputs, on the
+nonlinear unicycle along the line and the circle.
+
+- The sets are certified by LPs written here (tests/lpcheck.py): Omega is robustly invariant
+  under u = K x with K x in U, and every vertex of each inner C_k is robustly steered into
+  C_{k-1} by one admissible input (the W margin included); the C_k are nested.
+- Closed loops from random starts in C_N on the exact unicycle: the error never leaves X,
+  v and omega never leave their bounds (1e-9), c never increases (1e-9), and the full error
+  (along-track included) ends below 1e-2."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from icmpc import InfeasibleError
+from icmpc.control import InterpolationControl, design_tracking_ic, dlqr
+from icmpc.models import reference_range, tracking_model
+from icmpc.references import Circle, StraightLine
+from icmpc.sets import inner_controllable_sets, lqr_invariant_set
+from icmpc.simulate import simulate_tracking
+
+from .lpcheck import autonomous_violation, brute_vertices, controlled_step_violation, normalized
+
+REFS = {
+    "line": (StraightLine(speed=1.0), (-0.5, 0.5)),
+    "circle": (Circle(radius=2.0, speed=0.5), (-0.25, 0.75)),
+}
+
+
+@pytest.fixture(scope="module", params=list(REFS))
+def setup(request):
+    ref, wb = REFS[request.param]
+    m = tracking_model(reference_range(ref), dt=0.1, omega_bounds=wb)
+    d = design_tracking_ic(m, N=20)
+    return request.param, ref, m, d
+
+
+def w_margin(F: np.ndarray, w_max: np.ndarray) -> np.ndarray:
+    """max over the box W of F_j w (rows F_j)."""
+    return np.abs(F) @ w_max
+
+
+@pytest.mark.parametrize("name", list(REFS))
+def test_sets_are_certified_by_lps(name):
+    ref, wb = REFS[name]
+    m = tracking_model(reference_range(ref), dt=0.1, omega_bounds=wb)
+    K = dlqr(sum(m.A) / 4, sum(m.B) / 4, np.diag([1.0, 1.0, 0.5]), 0.1 * np.eye(2))
+    Om = lqr_invariant_set(m.A, m.B, K, m.X, m.U, m.W, m.D)
+    Fo, go = normalized(np.asarray(Om.F), np.asarray(Om.g))
+    Acl = [A + B @ K for A, B in zip(m.A, m.B, strict=True)]
+    assert autonomous_violation(Fo, go, Acl, w_margin(Fo, m.w_max)) <= 1e-9
+    Vo = brute_vertices(Fo, go)
+    lo, hi = m.U.vertices.min(axis=0), m.U.vertices.max(axis=0)
+    assert np.all(Vo @ K.T >= lo - 1e-9) and np.all(Vo @ K.T <= hi + 1e-9)
+    Fu = np.vstack([np.eye(2), -np.eye(2)])
+    gu = np.concatenate([hi, -lo])
+    sets = inner_controllable_sets(m.A, m.B, m.X, m.U, Om, 6, m.W, m.D, directions=60)
+    for k in range(1, len(sets)):
+        F1, g1 = normalized(np.asarray(sets[k - 1].F), np.asarray(sets[k - 1].g))
+        V = sets[k].vertices
+        viol = controlled_step_violation(V, F1, g1, m.A, m.B, Fu, gu, w_margin(F1, m.w_max))
+        assert viol <= 1e-9, (k, viol)
+        Fk, gk = normalized(np.asarray(sets[k].F), np.asarray(sets[k].g))
+        assert np.all(sets[k - 1].vertices @ Fk.T <= gk + 1e-9)  # nested
+        assert np.all(np.abs(V) <= m.e_max + 1e-9)  # inside X
+    assert sets[-1].volume > 1.5 * sets[0].volume  # the approximation does grow
+
+
+def _pose_from_error(ref, e: np.ndarray) -> np.ndarray:
+    r0 = ref.sample(0.0)
+    th = r0.theta[0] - e[2]
+    c, s = np.cos(th), np.sin(th)
+    return np.array([r0.x[0] - (c * e[0] - s * e[1]), r0.y[0] - (s * e[0] + c * e[1]), th])
+
+
+def test_closed_loops_on_the_unicycle(setup):
+    name, ref, m, d = setup
+    rng = np.random.default_rng(7)
+    C = d.C_N
+    V = C.vertices
+    starts = []
+    while len(starts) < 60:  # uniform in C_N (rejection), plus near-vertex starts
+        x = rng.uniform(-m.e_max, m.e_max)
+        if C.contains(x, tol=-1e-9):
+            starts.append(x)
+    starts += [0.999 * V[i] for i in rng.choice(len(V), 20, replace=False)]
+    c0 = []
+    for e0 in starts:
+        ic = InterpolationControl.from_design(d)  # a fresh controller per start
+        tr = simulate_tracking(ic, ref, _pose_from_error(ref, e0), 250, m.dt, model=m)
+        assert tr.c is not None
+        c0.append(tr.c[0])
+        assert np.all(np.abs(tr.error) <= m.e_max + 1e-9), name
+        assert np.all(tr.u[:, 0] >= m.v_bounds[0] - 1e-9) and np.all(
+            tr.u[:, 0] <= m.v_bounds[1] + 1e-9
+        )
+        w0, w1 = m.omega_bounds
+        assert np.all(tr.u[:, 1] >= w0 - 1e-9) and np.all(tr.u[:, 1] <= w1 + 1e-9)
+        assert np.all(np.diff(tr.c) <= 1e-9), (name, e0)
+        assert np.max(np.abs(tr.error[-1])) < 1e-2, (name, e0, tr.error[-1])
+    assert max(c0) > 0.9  # starts that exercise interpolation
+
+
+def test_start_outside_cn_raises_with_gauge(setup):
+    _, ref, m, d = setup
+    ic = InterpolationControl.from_design(d)
+    e0 = np.array([0.99, 0.99, 0.99])  # a corner of X
+    if d.C_N.contains(e0):
+        pytest.skip("this corner is inside C_N")
+    with pytest.raises(InfeasibleError, match=r"gauge is \d"):
+        simulate_tracking(ic, ref, _pose_from_error(ref, e0), 5, m.dt, model=m)
