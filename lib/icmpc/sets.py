@@ -616,6 +616,7 @@ def certify_invariance(
 #: relative margin of the support-point LPs of :func:`inner_controllable_sets`
 INNER_MARGIN = 1e-6
 
+
 def sphere_directions(n: int, k: int) -> Array:
     """k unit directions spread over the sphere in R^n, deterministic: the 2n signed axes,
     then (n = 3) a Fibonacci lattice, or (other n) seeded Gaussian directions."""
