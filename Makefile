@@ -16,8 +16,11 @@ setup: $(STAMP)
 $(STAMP): pyproject.toml
 	$(PYTHON) -m venv $(VENV)
 	$(PY) -m pip install --quiet --upgrade pip
-	$(PY) -m pip install --quiet -e '.[dev]'
+	$(PY) -m pip install --quiet -e '.[dev,notebooks]'
 	$(PY) -m ipykernel install --sys-prefix --name python3 --display-name "Python 3 (icmpc)" >/dev/null
+	# quiet kernel log (the TCP notice, "KeyboardInterrupt caught" at shutdown) for every run
+	mkdir -p $(VENV)/etc/ipython
+	echo 'c.IPKernelApp.log_level = "CRITICAL"' > $(VENV)/etc/ipython/ipython_kernel_config.py
 	touch $(STAMP)
 
 # TeX Live: installed with apt-get when missing on a Debian machine where we are root

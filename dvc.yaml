@@ -1,8 +1,10 @@
-# One stage per report section (its notebook, executed by papermill) and the report stage.
+# One stage per report section (its notebook, executed by papermill through `icmpc notebook`,
+# which checks the parameters first and prints a failure as one line) and the report stage.
+# The commands call the set-up's interpreter (.venv/bin/python): no activated venv needed.
 # `dvc repro` rebuilds what changed; `dvc exp run -S mpc2.horizon=30` changes one parameter.
 stages:
   nominal_ic:
-    cmd: mkdir -p build/notebooks && papermill notebooks/01_nominal_ic.ipynb build/notebooks/01_nominal_ic.ipynb
+    cmd: .venv/bin/python -m icmpc notebook nominal_ic --out .
     deps: [notebooks/01_nominal_ic.ipynb, lib/icmpc]
     params: [shared, nominal_ic]
     outs: [figures/nominal_ic, recordings/nominal_ic.rrd, results/nominal_ic/sets.json, results/nominal_ic/timing.json, build/notebooks/01_nominal_ic.ipynb]
@@ -10,7 +12,7 @@ stages:
     plots:
       - results/nominal_ic/trajectory.csv: {x: t, y: e1}
   robust_ic:
-    cmd: mkdir -p build/notebooks && papermill notebooks/02_robust_ic.ipynb build/notebooks/02_robust_ic.ipynb
+    cmd: .venv/bin/python -m icmpc notebook robust_ic --out .
     deps: [notebooks/02_robust_ic.ipynb, lib/icmpc]
     params: [shared, robust_ic]
     outs: [figures/robust_ic, recordings/robust_ic.rrd, results/robust_ic/sets.json, results/robust_ic/timing.json, build/notebooks/02_robust_ic.ipynb]
@@ -18,7 +20,7 @@ stages:
     plots:
       - results/robust_ic/trajectory.csv: {x: t, y: e1}
   improved_ic:
-    cmd: mkdir -p build/notebooks && papermill notebooks/03_improved_ic.ipynb build/notebooks/03_improved_ic.ipynb
+    cmd: .venv/bin/python -m icmpc notebook improved_ic --out .
     deps: [notebooks/03_improved_ic.ipynb, lib/icmpc]
     params: [shared, improved_ic]
     outs: [figures/improved_ic, recordings/improved_ic.rrd, results/improved_ic/sets.json, results/improved_ic/timing.json, build/notebooks/03_improved_ic.ipynb]
@@ -26,7 +28,7 @@ stages:
     plots:
       - results/improved_ic/trajectory.csv: {x: t, y: e1}
   mpc1:
-    cmd: mkdir -p build/notebooks && papermill notebooks/04_mpc1.ipynb build/notebooks/04_mpc1.ipynb
+    cmd: .venv/bin/python -m icmpc notebook mpc1 --out .
     deps: [notebooks/04_mpc1.ipynb, lib/icmpc]
     params: [shared, mpc1]
     outs: [figures/mpc1, recordings/mpc1.rrd, results/mpc1/sets.json, results/mpc1/timing.json, build/notebooks/04_mpc1.ipynb]
@@ -34,7 +36,7 @@ stages:
     plots:
       - results/mpc1/trajectory.csv: {x: t, y: e1}
   mpc2:
-    cmd: mkdir -p build/notebooks && papermill notebooks/05_mpc2.ipynb build/notebooks/05_mpc2.ipynb
+    cmd: .venv/bin/python -m icmpc notebook mpc2 --out .
     deps: [notebooks/05_mpc2.ipynb, lib/icmpc]
     params: [shared, mpc2]
     outs: [figures/mpc2, recordings/mpc2.rrd, results/mpc2/sets.json, results/mpc2/timing.json, build/notebooks/05_mpc2.ipynb]
@@ -42,7 +44,7 @@ stages:
     plots:
       - results/mpc2/trajectory.csv: {x: t, y: e1}
   comparison:
-    cmd: mkdir -p build/notebooks && papermill notebooks/06_comparison.ipynb build/notebooks/06_comparison.ipynb
+    cmd: .venv/bin/python -m icmpc notebook comparison --out .
     deps: [notebooks/06_comparison.ipynb, lib/icmpc]
     params: [shared, comparison]
     outs: [figures/comparison, build/notebooks/06_comparison.ipynb]
@@ -52,7 +54,7 @@ stages:
   report:
     # the PDF from the deterministic outputs only (no timing.json); compute times come from
     # the committed benchmark results (make bench regenerates them)
-    cmd: icmpc report
+    cmd: .venv/bin/python -m icmpc report
     deps:
       - report/report.tex
       - report/sections

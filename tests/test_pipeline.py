@@ -207,9 +207,12 @@ def test_bad_parameters_fail_with_one_line(name, params, message, tmp_path):
         )
     nb = nbformat.read(out, as_version=4)
     texts = [
-        o.get("text", "") for c in nb.cells if c.cell_type == "code" for o in c.get("outputs", [])
+        "\n".join(o.get("traceback", [])) if o.output_type == "error" else o.get("text", "")
+        for c in nb.cells
+        if c.cell_type == "code"
+        for o in c.get("outputs", [])
     ]
     joined = "".join(texts)
     assert message in joined
     assert "Traceback" not in joined and "numpy" not in joined
-    assert len([t for t in texts if t.strip()]) == 1
+    assert len([t for t in texts if t.strip()]) == 1  # the one line, once

@@ -34,12 +34,17 @@ def save(fig: Figure, out_dir: Path, name: str, source: str) -> list[Path]:
     """``out_dir/name.pdf`` (fonttype 42, no timestamps: reproducible) and ``name.png``.
 
     ``source`` (the notebook that makes the figure) goes into the PDF metadata."""
-    out_dir.mkdir(parents=True, exist_ok=True)
+    from ._io import atomic_path  # each file written to a temporary, then renamed
+
     pdf, png = out_dir / f"{name}.pdf", out_dir / f"{name}.png"
-    fig.savefig(
-        pdf, metadata={"CreationDate": None, "Creator": f"icmpc ({source})", "Producer": None}
-    )
-    fig.savefig(png, dpi=130, metadata={"Software": f"icmpc ({source})"})
+    with atomic_path(pdf) as tmp:
+        fig.savefig(
+            tmp,
+            format="pdf",
+            metadata={"CreationDate": None, "Creator": f"icmpc ({source})", "Producer": None},
+        )
+    with atomic_path(png) as tmp:
+        fig.savefig(tmp, format="png", dpi=130, metadata={"Software": f"icmpc ({source})"})
     plt.close(fig)
     return [pdf, png]
 

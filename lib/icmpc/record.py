@@ -8,6 +8,7 @@ the timelines ``step`` and ``time``.
 
 from __future__ import annotations
 
+import os
 from pathlib import Path
 
 import numpy as np
@@ -54,7 +55,8 @@ def record(
     path.parent.mkdir(parents=True, exist_ok=True)
     tracking = traj.reference is not None
     rec = rr.RecordingStream("icmpc", recording_id=f"icmpc-{name}", send_properties=False)
-    rec.save(path, default_blueprint=_blueprint(tracking, traj.c is not None))
+    tmp = path.with_name(f".{path.name}.{os.getpid()}.tmp")  # atomic: renamed when complete
+    rec.save(tmp, default_blueprint=_blueprint(tracking, traj.c is not None))
     for sname, P in (sets or {}).items():
         V = P.vertices
         rec.log(
@@ -103,4 +105,5 @@ def record(
             rec.log("series/solve_time_us", rr.Scalars([float(traj.solve_time[k] * 1e6)]))
     rec.flush()
     rec.disconnect()
+    os.replace(tmp, path)
     return path

@@ -12,6 +12,7 @@ from pathlib import Path
 from types import ModuleType
 from typing import Any
 
+from .._io import output_lock
 from .common import SECTIONS, ParameterError, SectionResult, load_params
 
 __all__ = ["SECTIONS", "ParameterError", "SectionResult", "get", "load_params", "run"]
@@ -27,7 +28,11 @@ def get(name: str) -> ModuleType:
 def run(
     name: str, params_file: str | Path = "params.yaml", out_dir: str | Path = ".", **overrides: Any
 ) -> SectionResult:
-    """Load the section's parameters (with overrides), run it, write its files."""
+    """Load the section's parameters (with overrides; None keeps the file's value), run it and
+    write its files under ``out_dir`` (``results/<name>/``, ``figures/<name>/``,
+    ``recordings/<name>.rrd``), holding the folder's lock for the section meanwhile."""
     params = load_params(name, params_file, overrides)
-    result: SectionResult = get(name).run(params, out_dir)
+    module = get(name)
+    with output_lock(out_dir, name):
+        result: SectionResult = module.run(params, out_dir)
     return result

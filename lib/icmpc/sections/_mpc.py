@@ -10,46 +10,18 @@ import numpy as np
 from .. import figures
 from ..control import MPC
 from ..metrics import timing, tracking_cost
+from ..params import checked
 from ..polytope import Polytope
 from ..record import record
 from ..references import make_reference
 from ..simulate import simulate_tracking
 from ._tracking import error_norms, write_tracking_csv
-from .common import (
-    ParameterError,
-    SectionResult,
-    choice,
-    positive_float,
-    positive_int,
-    require,
-    section_paths,
-    spd,
-    vector,
-    write_json,
-)
+from .common import ParameterError, SectionResult, section_paths, write_json
 
 
-def validate(p: dict[str, Any]) -> dict[str, Any]:
-    q: dict[str, Any] = {
-        "dt": positive_float(p, "dt"),
-        "horizon": positive_int(p, "horizon"),
-        "steps": positive_int(p, "steps"),
-        "Q": spd(p, "Q", 3, semi=True),
-        "R": spd(p, "R", 2),
-        "u_min": vector(p, "u_min", 2),
-        "u_max": vector(p, "u_max", 2),
-        "offset": vector(p, "offset", 3),
-        "reference": choice(
-            p, "reference", ("circle", "figure_eight", "sinusoid", "straight_line")
-        ),
-        "reference_params": dict(p.get("reference_params") or {}),
-        "on_infeasible": choice(p, "on_infeasible", ("raise", "freeze")),
-    }
-    require(
-        bool(np.all(q["u_min"] <= q["u_max"])),
-        f"need u_min <= u_max, got {q['u_min']} and {q['u_max']}",
-    )
-    return q
+def validate(p: dict[str, Any], name: str = "mpc1") -> dict[str, Any]:
+    """Checked, typed parameters (schemas :class:`icmpc.params.MPC1` and ``MPC2``)."""
+    return checked(name, p)
 
 
 def run_mpc(
@@ -60,7 +32,7 @@ def run_mpc(
     params: dict[str, Any],
     out_dir: str | Path,
 ) -> SectionResult:
-    q = validate(params)
+    q = validate(params, name)
     try:
         ref = make_reference(q["reference"], **q["reference_params"])
     except Exception as e:  # bad reference parameters: one line

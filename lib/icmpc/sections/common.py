@@ -12,27 +12,24 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
-import yaml
 
-from ..errors import IcmpcError
+from .._io import atomic_path, atomic_write_text
 from ..metrics import round_floats
+from ..params import SCHEMAS, ParameterError, merged, read_params_file, schema, validate
 from ..polytope import Polytope
 from ..simulate import Trajectory
 
 __all__ = [
     "ParameterError",
     "SectionResult",
+    "atomic_path",
     "load_params",
     "set_record",
     "write_json",
     "write_trajectory_csv",
 ]
 
-SECTIONS = ("nominal_ic", "robust_ic", "improved_ic", "mpc1", "mpc2", "comparison")
-
-
-class ParameterError(IcmpcError, ValueError):
-    """A section parameter is missing, unknown or out of range."""
+SECTIONS = tuple(SCHEMAS)
 
 
 @dataclass(frozen=True)
@@ -52,121 +49,24 @@ def load_params(
     section: str,
     params_file: str | Path = "params.yaml",
     overrides: Mapping[str, Any] | None = None,
+    none_keeps: bool = True,
 ) -> dict[str, Any]:
     """The section's parameters: ``shared`` merged with the section's keys from
-    ``params_file``, then the non-None ``overrides`` (e.g. a notebook's parameters cell)."""
-    if section not in SECTIONS:
-        raise ParameterError(f"unknown section {section!r}; sections are {list(SECTIONS)}")
-    path = Path(params_file)
-    if not path.is_file():
-        raise ParameterError(f"parameter file {path} not found (run from the repository root)")
-    data = yaml.safe_load(path.read_text()) or {}
-    if section not in data:
-        raise ParameterError(f"{path} has no section {section!r}")
-    params = {**(data.get("shared") or {}), **data[section]}
+    ``params_file``, then the ``overrides`` (e.g. a notebook's parameters cell, where None
+    keeps the value in the file; with ``none_keeps=False`` None is a value, and an error),
+    checked against the section's schema (:mod:`icmpc.params`)."""
+    cls = schema(section)
+    raw = merged(section, read_params_file(params_file), str(params_file))
     for k, v in (overrides or {}).items():
-        if v is None:
+        if v is None and none_keeps:
             continue
-        if k not in params:
+        if k not in cls.model_fields:
             raise ParameterError(
-                f"unknown parameter {k!r} for section {section!r}; known: {sorted(params)}"
+                f"unknown parameter {k!r} for section {section!r}; known: {sorted(cls.model_fields)}"
             )
-        params[k] = v
-    return params
-
-
-# ------------------------------------------------------------------ validation helpers
-def require(ok: bool, msg: str) -> None:
-    if not ok:
-        raise ParameterError(msg)
-
-
-def positive_int(p: Mapping[str, Any], key: str) -> int:
-    v = p[key]
-    require(
-        bool(isinstance(v, int | np.integer) and not isinstance(v, bool) and v > 0),
-        f"{key} must be a positive integer, got {v!r}",
-    )
-    return int(v)
-
-
-def positive_float(p: Mapping[str, Any], key: str) -> float:
-    v = p[key]
-    require(
-        isinstance(v, int | float) and not isinstance(v, bool) and np.isfinite(v) and v > 0,
-        f"{key} must be a positive number, got {v!r}",
-    )
-    return float(v)
-
-
-def vector(p: Mapping[str, Any], key: str, n: int) -> np.ndarray:
-    try:
-        v = np.asarray(p[key], dtype=float).reshape(-1)
-    except (TypeError, ValueError):
-        raise ParameterError(f"{key} must be a list of {n} numbers, got {p[key]!r}") from None
-    require(
-        v.shape == (n,) and bool(np.all(np.isfinite(v))),
-        f"{key} must be a list of {n} finite numbers, got {p[key]!r}",
-    )
-    return v
-
-
-def spd(p: Mapping[str, Any], key: str, n: int, semi: bool = False) -> np.ndarray:
-    """A symmetric positive (semi)definite matrix from a number, a diagonal list or a matrix."""
-    raw = p[key]
-    try:
-        M = np.asarray(raw, dtype=float)
-    except (TypeError, ValueError):
-        raise ParameterError(
-            f"{key} must be a number, a list (diagonal) or an {n}x{n} matrix, got {raw!r}"
-        ) from None
-    if M.ndim == 0:
-        M = M * np.eye(n)
-    elif M.ndim == 1:
-        M = np.diag(M)
-    require(M.shape == (n, n), f"{key} must be {n}x{n} (or a diagonal of {n}), got shape {M.shape}")
-    require(bool(np.allclose(M, M.T)), f"{key} must be symmetric")
-    lam = float(np.min(np.linalg.eigvalsh(M)))
-    kind = "positive semidefinite" if semi else "positive definite"
-    require(
-        lam >= -1e-12 if semi else lam > 0,
-        f"{key} must be {kind}; its smallest eigenvalue is {lam:.3g}",
-    )
-    return M
-
-
-def shared_params(p: Mapping[str, Any]) -> dict[str, Any]:
-    """The ``shared`` keys of params.yaml: dt, x_max, u_max."""
-    return {
-        "dt": positive_float(p, "dt"),
-        "x_max": positive_float(p, "x_max"),
-        "u_max": positive_float(p, "u_max"),
-    }
-
-
-def ic_params(p: Mapping[str, Any]) -> dict[str, Any]:
-    """The keys every IC section shares: the shared ones, N, steps and the LQR weights."""
-    return {
-        **shared_params(p),
-        "N": positive_int(p, "N"),
-        "steps": positive_int(p, "steps"),
-        "Q": spd(p, "Q", 2, semi=True),
-        "R": spd(p, "R", 1),
-    }
-
-
-def start_in_x(x0: np.ndarray, x_max: float, what: str = "x0") -> None:
-    """A start error inside X = {|x_i| <= x_max}, or a one-line ParameterError."""
-    require(
-        bool(np.all(np.abs(x0) <= x_max)),
-        f"{what} = {x0.round(4).tolist()} is outside X = {{|x_i| <= {x_max}}}",
-    )
-
-
-def choice(p: Mapping[str, Any], key: str, options: tuple[str, ...]) -> str:
-    v = p[key]
-    require(v in options, f"{key} must be one of {list(options)}, got {v!r}")
-    return str(v)
+        raw[k] = v
+    validate(section, raw)
+    return raw
 
 
 # ------------------------------------------------------------------ result files
@@ -191,16 +91,12 @@ def write_trajectory_csv(path: Path, columns: dict[str, np.ndarray]) -> Path:
     w.writerow(names)
     for k in range(n):
         w.writerow([_fmt(columns[c][k]) for c in names])
-    path.parent.mkdir(parents=True, exist_ok=True)
-    path.write_text(buf.getvalue())
-    return path
+    return atomic_write_text(path, buf.getvalue())
 
 
 def write_json(path: Path, obj: Any, rounded: bool = True) -> Path:
-    path.parent.mkdir(parents=True, exist_ok=True)
     data = round_floats(obj) if rounded else obj
-    path.write_text(json.dumps(data, indent=2, sort_keys=True) + "\n")
-    return path
+    return atomic_write_text(path, json.dumps(data, indent=2, sort_keys=True) + "\n")
 
 
 def set_record(P: Polytope) -> dict[str, Any]:

@@ -19,38 +19,19 @@ from .. import figures
 from ..control import MPC, ImprovedInterpolationControl, design_ic
 from ..errors import InfeasibleError
 from ..models import line_error, seed_constraints, straight_line_error_model
+from ..params import checked
 from ..polytope import Polytope
 from ..references import StraightLine
 from ..simulate import Trajectory, simulate_tracking
-from .common import (
-    SectionResult,
-    pad_last,
-    positive_float,
-    positive_int,
-    section_paths,
-    shared_params,
-    vector,
-    write_json,
-    write_trajectory_csv,
-)
+from .common import SectionResult, pad_last, section_paths, write_json, write_trajectory_csv
 
 NAME = "comparison"
 NOTEBOOK = "notebooks/06_comparison.ipynb"
 
 
 def validate(p: dict[str, Any]) -> dict[str, Any]:
-    return {
-        **shared_params(p),
-        "v": positive_float(p, "v"),
-        "N": positive_int(p, "N"),
-        "horizon": positive_int(p, "horizon"),
-        "steps": positive_int(p, "steps"),
-        "grid": positive_int(p, "grid"),
-        "pose0": vector(p, "pose0", 3),
-        "q_lateral": positive_float(p, "q_lateral"),
-        "q_heading": positive_float(p, "q_heading"),
-        "r_omega": positive_float(p, "r_omega"),
-    }
+    """Checked, typed parameters (schema :class:`icmpc.params.Comparison`)."""
+    return checked(NAME, p)
 
 
 def _line_cost(traj: Trajectory, q: dict[str, Any]) -> tuple[float, np.ndarray]:

@@ -11,39 +11,22 @@ import numpy as np
 from .. import figures
 from ..control import ImprovedInterpolationControl, design_ic
 from ..metrics import constraint_margin, timing, tracking_cost
-from ..models import line_error, seed_constraints, straight_line_error_model
+from ..models import seed_constraints, straight_line_error_model
+from ..params import checked
 from ..record import record
 from ..references import StraightLine
 from ..simulate import simulate_tracking
 from ._tracking import error_norms, write_tracking_csv
-from .common import (
-    SectionResult,
-    choice,
-    ic_params,
-    positive_float,
-    section_paths,
-    set_record,
-    start_in_x,
-    vector,
-    write_json,
-)
+from .common import SectionResult, section_paths, set_record, write_json
 
 NAME = "improved_ic"
 NOTEBOOK = "notebooks/03_improved_ic.ipynb"
 
 
 def validate(p: dict[str, Any]) -> dict[str, Any]:
-    """Checked, typed parameters (one-line ParameterError otherwise)."""
-    q = {
-        **ic_params(p),
-        "v": positive_float(p, "v"),
-        "variant": choice(p, "variant", ("lifted", "minkowski")),
-        "pose0": vector(p, "pose0", 3),
-        "heading": float(p["heading"]),
-    }
-    e0 = line_error(q["pose0"], (0.0, 0.0), q["heading"])
-    start_in_x(e0, q["x_max"], f"the error of the start pose0 = {q['pose0'].tolist()}")
-    return q
+    """Checked, typed parameters (schema :class:`icmpc.params.ImprovedIC`; one-line
+    ParameterError otherwise)."""
+    return checked(NAME, p)
 
 
 def run(params: dict[str, Any], out_dir: str | Path = ".") -> SectionResult:

@@ -7,26 +7,20 @@ from typing import Any
 
 from ..control import InterpolationControl, design_ic
 from ..models import seed_constraints, straight_line_error_model
+from ..params import checked
 from ..sets import max_controlled_invariant_set
 from ..simulate import simulate_linear
 from ._ic import ic_outputs
-from .common import (
-    SectionResult,
-    ic_params,
-    positive_float,
-    start_in_x,
-    vector,
-)
+from .common import SectionResult
 
 NAME = "nominal_ic"
 NOTEBOOK = "notebooks/01_nominal_ic.ipynb"
 
 
 def validate(p: dict[str, Any]) -> dict[str, Any]:
-    """Checked, typed parameters (one-line ParameterError otherwise)."""
-    q = {**ic_params(p), "v": positive_float(p, "v"), "x0": vector(p, "x0", 2)}
-    start_in_x(q["x0"], q["x_max"])
-    return q
+    """Checked, typed parameters (schema :class:`icmpc.params.NominalIC`; one-line
+    ParameterError otherwise)."""
+    return checked(NAME, p)
 
 
 def x0_feasibility(q: dict[str, Any]) -> dict[str, float]:

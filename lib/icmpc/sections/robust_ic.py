@@ -7,33 +7,19 @@ from typing import Any
 
 from ..control import InterpolationControl, design_ic
 from ..models import polytopic_error_model, seed_constraints
+from ..params import checked
 from ..simulate import simulate_linear
 from ._ic import ic_outputs
-from .common import (
-    SectionResult,
-    ic_params,
-    positive_float,
-    require,
-    start_in_x,
-    vector,
-)
+from .common import SectionResult
 
 NAME = "robust_ic"
 NOTEBOOK = "notebooks/02_robust_ic.ipynb"
 
 
 def validate(p: dict[str, Any]) -> dict[str, Any]:
-    """Checked, typed parameters (one-line ParameterError otherwise)."""
-    q = {
-        **ic_params(p),
-        "v_min": positive_float(p, "v_min"),
-        "v_max": positive_float(p, "v_max"),
-        "x0": vector(p, "x0", 2),
-        "seed": int(p["seed"]),
-    }
-    require(q["v_min"] <= q["v_max"], f"need v_min <= v_max, got {q['v_min']} > {q['v_max']}")
-    start_in_x(q["x0"], q["x_max"])
-    return q
+    """Checked, typed parameters (schema :class:`icmpc.params.RobustIC`; one-line
+    ParameterError otherwise)."""
+    return checked(NAME, p)
 
 
 def run(params: dict[str, Any], out_dir: str | Path = ".") -> SectionResult:

@@ -1,0 +1,564 @@
+"""One declared parameter schema per report section (pydantic v2).
+
+Every way to run a section (``icmpc run``, ``icmpc notebook``, the notebooks under papermill or
+Jupyter, ``dvc repro`` and ``dvc exp run``) validates its parameters through the classes here:
+types, ranges, the report's values as defaults and the meaning of each key. Unknown keys are
+errors, and every error is one line (:class:`ParameterError`), e.g.
+``horizon must be a positive integer, got -3``.
+
+``params.yaml`` is read with YAML 1.2's number rule (:func:`load_yaml`), so ``1e-9`` and
+``1e12`` are numbers, not strings.
+
+Adding a section (e.g. ``ic_tracking``) is one class and one registry entry::
+
+    class ICTracking(Shared):
+        '''Tracking IC (Section ...).'''
+
+        steps: int = pos_int(200, "closed-loop steps")
+        ...
+
+    SCHEMAS["ic_tracking"] = ICTracking   # or add it to the SCHEMAS literal below
+
+``icmpc.sections.SECTIONS`` is the registry's keys, so the CLI and ``icmpc params`` pick the
+new section up; the section module ``icmpc.sections.ic_tracking`` calls
+``validate("ic_tracking", params)``.
+"""
+
+from __future__ import annotations
+
+import math
+import re
+from collections.abc import Callable, Mapping
+from pathlib import Path
+from typing import Annotated, Any, Literal, Self
+
+import numpy as np
+import yaml
+from pydantic import (
+    BaseModel,
+    BeforeValidator,
+    ConfigDict,
+    Field,
+    ValidationError,
+    model_validator,
+)
+from pydantic_core import PydanticCustomError
+
+from .errors import IcmpcError
+
+__all__ = [
+    "SCHEMAS",
+    "ParameterError",
+    "Shared",
+    "checked",
+    "describe",
+    "load_yaml",
+    "merged",
+    "parse_value",
+    "read_params_file",
+    "schema",
+    "validate",
+]
+
+
+class ParameterError(IcmpcError, ValueError):
+    """A section parameter is missing, unknown or out of range."""
+
+
+# ------------------------------------------------------------------ YAML 1.2 numbers
+class _Loader(yaml.SafeLoader):  # type: ignore[misc]
+    """PyYAML's safe loader with YAML 1.2's float rule (``1e-9``, ``1e12``, ``.5``, ``-.inf``
+    are numbers) and duplicate keys as errors."""
+
+
+_Loader.yaml_implicit_resolvers = {
+    k: [(tag, rx) for tag, rx in v if tag != "tag:yaml.org,2002:float"]
+    for k, v in yaml.SafeLoader.yaml_implicit_resolvers.items()
+}
+_Loader.add_implicit_resolver(
+    "tag:yaml.org,2002:float",
+    re.compile(
+        r"""^(?:[-+]?(?:\.[0-9]+|[0-9]+(?:\.[0-9]*)?)(?:[eE][-+]?[0-9]+)?
+        |[-+]?\.(?:inf|Inf|INF)
+        |\.(?:nan|NaN|NAN))$""",
+        re.X,
+    ),
+    list("-+0123456789."),
+)
+
+
+def _float(loader: _Loader, node: yaml.ScalarNode) -> float:
+    text = str(loader.construct_scalar(node)).lower()
+    if text.endswith(".inf"):
+        return -math.inf if text.startswith("-") else math.inf
+    if text == ".nan":
+        return math.nan
+    return float(text)
+
+
+_Loader.add_constructor("tag:yaml.org,2002:float", _float)
+
+
+def _mapping_no_duplicates(loader: _Loader, node: yaml.MappingNode, deep: bool = False) -> Any:
+    seen: set[Any] = set()
+    for key_node, _ in node.value:
+        key = loader.construct_object(key_node, deep=deep)
+        if key in seen:
+            raise yaml.constructor.ConstructorError(
+                None, None, f"duplicate key {key!r}: keep one of them", key_node.start_mark
+            )
+        seen.add(key)
+    return yaml.SafeLoader.construct_mapping(loader, node, deep=deep)
+
+
+_Loader.add_constructor("tag:yaml.org,2002:map", _mapping_no_duplicates)
+
+
+def load_yaml(text: str, source: str = "params.yaml") -> Any:
+    """YAML text -> Python values (YAML 1.2 floats); a syntax error is one ParameterError
+    line with the line and column."""
+    try:
+        return yaml.load(text, Loader=_Loader)
+    except yaml.MarkedYAMLError as e:
+        mark = e.problem_mark or e.context_mark
+        where = f"{source}:{mark.line + 1}:{mark.column + 1}" if mark else source
+        problem = (e.problem or e.context or "invalid YAML").replace("\n", " ")
+        hint = " (YAML indents with spaces, not tabs)" if "\\t" in problem else ""
+        raise ParameterError(f"{where}: invalid YAML: {problem}{hint}") from None
+    except yaml.YAMLError as e:
+        raise ParameterError(f"{source}: invalid YAML: {e}".replace("\n", " ")) from None
+
+
+def parse_value(text: str) -> Any:
+    """A ``--set KEY=VALUE`` value, read as YAML (``30``, ``1e-9``, ``[1, 2]``, ``circle``)."""
+    return load_yaml(text, source="value")
+
+
+# ------------------------------------------------------------------ field constructors
+def _field(default: Any, doc: str, expects: str, **kw: Any) -> Any:
+    return Field(default, description=doc, json_schema_extra={"expects": expects}, **kw)
+
+
+def pos_int(default: int, doc: str) -> Any:
+    """A positive integer (strict: 1.7, "3" and True are errors)."""
+    return _field(default, doc, "a positive integer", strict=True, gt=0)
+
+
+def nonneg_int(default: int, doc: str) -> Any:
+    """A non-negative integer (strict)."""
+    return _field(default, doc, "a non-negative integer", strict=True, ge=0)
+
+
+def pos_float(default: float, doc: str) -> Any:
+    """A positive finite number."""
+    return _field(default, doc, "a positive number", strict=True, gt=0, allow_inf_nan=False)
+
+
+def finite_float(default: float, doc: str) -> Any:
+    """A finite number."""
+    return _field(default, doc, "a finite number", strict=True, allow_inf_nan=False)
+
+
+def _bad(msg: str) -> PydanticCustomError:
+    return PydanticCustomError("icmpc", "{msg}", {"msg": msg})
+
+
+def _numbers(v: Any, what: str) -> np.ndarray:
+    if isinstance(v, str | bytes | bool | Mapping) or v is None:
+        raise _bad(f"must be {what}, got {v!r}")
+    try:
+        a = np.asarray(v, dtype=float)
+    except (TypeError, ValueError):
+        raise _bad(f"must be {what}, got {v!r}") from None
+    flat = np.asarray(v, dtype=object).reshape(-1) if a.ndim else [v]
+    if any(isinstance(x, bool | str) for x in flat):
+        raise _bad(f"must be {what}, got {v!r}")
+    return a
+
+
+def vector(n: int) -> Callable[[Any], tuple[float, ...]]:
+    """Validator: a list of ``n`` finite numbers -> tuple."""
+    what = f"a list of {n} finite numbers"
+
+    def check(v: Any) -> tuple[float, ...]:
+        a = _numbers(v, what)
+        if a.shape != (n,) or not np.all(np.isfinite(a)):
+            raise _bad(f"must be {what}, got {v!r}")
+        return tuple(float(x) for x in a)
+
+    return check
+
+
+def matrix(n: int, semi: bool) -> Callable[[Any], tuple[tuple[float, ...], ...]]:
+    """Validator: a symmetric positive (semi)definite n x n matrix given as a number (times I),
+    a list (the diagonal) or the matrix -> tuple of rows."""
+    what = f"a number, a list of {n} (the diagonal) or a {n}x{n} matrix"
+
+    def check(v: Any) -> tuple[tuple[float, ...], ...]:
+        M = _numbers(v, what)
+        if M.ndim == 0:
+            M = M * np.eye(n)
+        elif M.ndim == 1 and M.shape == (n,):
+            M = np.diag(M)
+        if M.shape != (n, n) or not np.all(np.isfinite(M)):
+            raise _bad(f"must be {what} of finite numbers, got {v!r}")
+        scale = max(float(np.max(np.abs(M))), 1e-300)
+        if not np.allclose(M, M.T, rtol=0.0, atol=1e-12 * scale):
+            raise _bad(f"must be symmetric, got {v!r}")
+        lam = float(np.min(np.linalg.eigvalsh(M)))
+        if semi and lam < -1e-12 * scale:
+            raise _bad(f"must be positive semidefinite; its smallest eigenvalue is {lam:.3g}")
+        if not semi and lam <= 1e-12 * scale:
+            raise _bad(f"must be positive definite; its smallest eigenvalue is {lam:.3g}")
+        return tuple(tuple(float(x) for x in row) for row in M)
+
+    return check
+
+
+def vec_field(n: int, default: list[float], doc: str) -> Any:
+    return _field(tuple(default), doc, f"a list of {n} finite numbers")
+
+
+def mat_field(default: Any, doc: str, n: int) -> Any:
+    return _field(default, doc, f"a number, a list of {n} (the diagonal) or a {n}x{n} matrix")
+
+
+def _ref_params(v: Any) -> dict[str, float]:
+    what = "a mapping of reference parameters to numbers, e.g. {radius: 2.0, speed: 0.5}"
+    if v is None:
+        return {}
+    if not isinstance(v, Mapping):
+        raise _bad(f"must be {what}, got {v!r}")
+    out = {}
+    for k, x in v.items():
+        if isinstance(x, bool) or not isinstance(x, int | float) or not math.isfinite(x):
+            raise _bad(f"must be {what}; {k!r} is {x!r}")
+        out[str(k)] = float(x)
+    return out
+
+
+Matrix = tuple[tuple[float, ...], ...]
+Vec2 = Annotated[tuple[float, ...], BeforeValidator(vector(2))]
+Vec3 = Annotated[tuple[float, ...], BeforeValidator(vector(3))]
+PSD2 = Annotated[Matrix, BeforeValidator(matrix(2, semi=True))]
+PSD3 = Annotated[Matrix, BeforeValidator(matrix(3, semi=True))]
+PD1 = Annotated[Matrix, BeforeValidator(matrix(1, semi=False))]
+PD2 = Annotated[Matrix, BeforeValidator(matrix(2, semi=False))]
+RefParams = Annotated[dict[str, float], BeforeValidator(_ref_params)]
+
+
+# ------------------------------------------------------------------ the schemas
+class _Section(BaseModel):
+    model_config = ConfigDict(extra="forbid", frozen=True, validate_default=True)
+
+
+class Shared(_Section):
+    """The ``shared`` keys of params.yaml: they go to every section."""
+
+    dt: float = pos_float(0.1, "sampling time [s] (the seed never gives it; see icmpc.models)")
+    x_max: float = pos_float(5.0, "state bound: |x_i| <= x_max (Section 1.2.2)")
+    u_max: float = pos_float(1.0, "input bound: |u| <= u_max")
+
+    def check_x0(self, x0: Any, what: str = "x0") -> None:
+        e = np.asarray(x0, dtype=float)
+        if not np.all(np.abs(e) <= self.x_max):
+            raise ValueError(
+                f"{what} = {e.round(4).tolist()} is outside X = {{|x_i| <= {self.x_max}}}: "
+                f"choose a start with |x_i| <= {self.x_max}"
+            )
+
+
+class _IC(Shared):
+    N: int = pos_int(60, "C_N's number of steps N (Algorithm 4)")
+    steps: int = pos_int(150, "closed-loop steps")
+    Q: PSD2 = mat_field([1.0, 1.0], "LQR state weight (PSD; the report does not give it)", 2)
+    R: PD1 = mat_field(1.0, "LQR input weight (positive definite)", 1)
+
+
+class NominalIC(_IC):
+    """Section 1.2: nominal interpolation control (Algorithm 1) of the error model (1.5)."""
+
+    v: float = pos_float(1.0, "the robot's speed [m/s] in the error model (1.5)")
+    x0: Vec2 = vec_field(2, [-5.0, 4.2], "start error [y, theta] (the report's x0)")
+
+    @model_validator(mode="after")
+    def _start(self) -> Self:
+        self.check_x0(self.x0)
+        return self
+
+
+class RobustIC(_IC):
+    """Section 1.3: robust IC with the speed uncertain in [v_min, v_max] (eq. (1.11))."""
+
+    v_min: float = pos_float(0.8, "lowest speed [m/s]")
+    v_max: float = pos_float(1.0, "highest speed [m/s]")
+    x0: Vec2 = vec_field(2, [-5.0, 4.0], "start error [y, theta]")
+    seed: int = nonneg_int(0, "seed of the random speed sequence inside [v_min, v_max]")
+
+    @model_validator(mode="after")
+    def _range(self) -> Self:
+        if self.v_min > self.v_max:
+            raise ValueError(
+                f"need v_min <= v_max, got v_min = {self.v_min} > v_max = {self.v_max}"
+            )
+        self.check_x0(self.x0)
+        return self
+
+
+class ImprovedIC(_IC):
+    """Section 1.4: improved IC (Algorithm 2) tracking a straight line."""
+
+    v: float = pos_float(1.0, "the reference's speed [m/s]")
+    variant: Literal["lifted", "minkowski"] = _field(
+        "lifted", "lifted: (1.20)-(1.21); minkowski: (1.22)", "one of ['lifted', 'minkowski']"
+    )
+    pose0: Vec3 = vec_field(3, [0.0, -4.5, 2.5], "start pose [x, y, theta]")
+    heading: float = finite_float(0.0, "the line's direction [rad] (0: the x axis)")
+
+    @model_validator(mode="after")
+    def _start(self) -> Self:
+        from .models import line_error
+
+        e0 = line_error(self.pose0, (0.0, 0.0), self.heading)
+        self.check_x0(e0, f"the error of the start pose0 = {list(self.pose0)}")
+        return self
+
+
+REFERENCES = ("circle", "figure_eight", "sinusoid", "straight_line")
+
+
+class _MPC(_Section):
+    dt: float = pos_float(0.1, "sampling time [s]")
+    x_max: float = pos_float(5.0, "shared state bound (not used by the MPC sections)")
+    u_max: Vec2 = vec_field(2, [2.0, 1.5], "input upper bound [v, omega]")
+    horizon: int = pos_int(20, "prediction horizon N [steps]")
+    steps: int = pos_int(400, "closed-loop steps")
+    Q: PSD3 = mat_field([1.0, 1.0, 0.5], "state weight on [e_x, e_y, e_theta] (PSD)", 3)
+    R: PD2 = mat_field([0.1, 0.1], "input weight on [v, omega] (positive definite)", 2)
+    u_min: Vec2 = vec_field(2, [0.0, -1.5], "input lower bound [v, omega]")
+    offset: Vec3 = vec_field(3, [0.4, -0.3, 0.2], "start pose minus the reference's first")
+    reference: Literal["circle", "figure_eight", "sinusoid", "straight_line"] = _field(
+        "circle", "the reference trajectory (icmpc.references)", f"one of {list(REFERENCES)}"
+    )
+    reference_params: RefParams = _field(
+        {"radius": 2.0, "speed": 0.5},
+        "the reference's parameters (keyword arguments of icmpc.references)",
+        "a mapping of names to numbers",
+    )
+    on_infeasible: Literal["raise", "freeze"] = _field(
+        "raise", "raise: stop; freeze: hold the reference", "one of ['raise', 'freeze']"
+    )
+
+    @model_validator(mode="after")
+    def _consistent(self) -> Self:
+        lo, hi = np.array(self.u_min), np.array(self.u_max)
+        if not np.all(lo <= hi):
+            raise ValueError(
+                f"need u_min <= u_max, got u_min = {list(self.u_min)} and u_max = "
+                f"{list(self.u_max)}"
+            )
+        import dataclasses
+
+        from .references import Circle, FigureEight, Sinusoid, StraightLine, make_reference
+
+        kinds: dict[str, Any] = {
+            "circle": Circle,
+            "figure_eight": FigureEight,
+            "sinusoid": Sinusoid,
+            "straight_line": StraightLine,
+        }
+        names = [f.name for f in dataclasses.fields(kinds[self.reference])]
+        for k in self.reference_params:
+            if k not in names:
+                raise ValueError(
+                    f"reference_params: {self.reference} has no parameter {k!r}; "
+                    f"its parameters are {names}"
+                )
+        try:
+            make_reference(self.reference, **self.reference_params)
+        except IcmpcError as e:
+            raise ValueError(f"reference_params: {e}") from None
+        return self
+
+
+class MPC1(_MPC):
+    """Section 2.3, MPC1: the model (2.4) frozen at the current reference point."""
+
+
+class MPC2(_MPC):
+    """Section 2.3, MPC2: the model (2.4) along the reference (time-varying)."""
+
+    reference: Literal["circle", "figure_eight", "sinusoid", "straight_line"] = _field(
+        "figure_eight", "the reference trajectory (icmpc.references)", f"one of {list(REFERENCES)}"
+    )
+    reference_params: RefParams = _field(
+        {"size": 2.0, "period": 40.0},
+        "the reference's parameters (keyword arguments of icmpc.references)",
+        "a mapping of names to numbers",
+    )
+
+
+class Comparison(Shared):
+    """IC against MPC on the same task (a straight line, the nonlinear unicycle)."""
+
+    v: float = pos_float(1.0, "the reference's speed [m/s]")
+    N: int = pos_int(10, "IC: C_N's number of steps")
+    horizon: int = pos_int(20, "MPC: prediction horizon [steps]")
+    steps: int = pos_int(150, "closed-loop steps")
+    grid: int = pos_int(11, "grid points per axis of the region-of-attraction estimate")
+    pose0: Vec3 = vec_field(3, [0.0, -4.5, 2.5], "start pose [x, y, theta]")
+    q_lateral: float = pos_float(1.0, "weight on the lateral error")
+    q_heading: float = pos_float(1.0, "weight on the heading error")
+    r_omega: float = pos_float(1.0, "weight on the turn rate")
+
+
+SCHEMAS: dict[str, type[_Section]] = {
+    "nominal_ic": NominalIC,
+    "robust_ic": RobustIC,
+    "improved_ic": ImprovedIC,
+    "mpc1": MPC1,
+    "mpc2": MPC2,
+    "comparison": Comparison,
+}
+
+
+# ------------------------------------------------------------------ validation
+def _expects(cls: type[BaseModel], key: str) -> str:
+    f = cls.model_fields.get(key)
+    extra = f.json_schema_extra if f is not None else None
+    return str(extra.get("expects", "valid")) if isinstance(extra, dict) else "valid"
+
+
+def _one_line(section: str, cls: type[BaseModel], e: ValidationError) -> str:
+    err = e.errors(include_url=False)[0]
+    loc = [str(x) for x in err["loc"]]
+    key = loc[0] if loc else ""
+    kind = err["type"]
+    if kind == "extra_forbidden":
+        return (
+            f"unknown parameter {key!r} for section {section!r}; known: {sorted(cls.model_fields)}"
+        )
+    if kind == "value_error" and not loc:
+        return str(err["ctx"]["error"])
+    if kind == "icmpc":
+        return f"{key} {err['ctx']['msg']}"
+    return f"{key} must be {_expects(cls, key)}, got {err['input']!r}"
+
+
+def schema(section: str) -> type[_Section]:
+    """The schema class of ``section``."""
+    if section not in SCHEMAS:
+        raise ParameterError(f"unknown section {section!r}; sections are {list(SCHEMAS)}")
+    return SCHEMAS[section]
+
+
+def validate(section: str, params: Mapping[str, Any]) -> Any:
+    """The section's parameters checked and typed (a frozen pydantic model); every key is
+    required (params.yaml is the record of a run), unknown keys are errors. Raises a one-line
+    :class:`ParameterError`."""
+    cls = schema(section)
+    if not isinstance(params, Mapping):
+        raise ParameterError(f"the parameters of {section!r} must be a mapping, got {params!r}")
+    missing = [k for k in cls.model_fields if k not in params]
+    unknown = [k for k in params if k not in cls.model_fields]
+    if unknown:
+        raise ParameterError(
+            f"unknown parameter {unknown[0]!r} for section {section!r}; "
+            f"known: {sorted(cls.model_fields)}"
+        )
+    if missing:
+        k = missing[0]
+        raise ParameterError(
+            f"missing parameter {k!r} for section {section!r}: add it to params.yaml "
+            f"(e.g. {k}: {_yaml_default(cls, k)})"
+        )
+    try:
+        return cls.model_validate(dict(params))
+    except ValidationError as e:
+        raise ParameterError(_one_line(section, cls, e)) from None
+
+
+def checked(section: str, params: Mapping[str, Any]) -> dict[str, Any]:
+    """:func:`validate`, as a dict with the vectors and matrices as float arrays (what the
+    section modules compute with)."""
+    model = validate(section, params)
+    return {
+        k: np.array(v, dtype=float) if isinstance(v, tuple) else v
+        for k, v in model.model_dump().items()
+    }
+
+
+def _yaml_default(cls: type[BaseModel], key: str) -> str:
+    d = cls.model_fields[key].default
+    if isinstance(d, tuple):
+        d = list(d)
+    return _flow(d)
+
+
+def _flow(v: Any) -> str:
+    """A value as one line of YAML."""
+    text = str(yaml.safe_dump(v, default_flow_style=True, width=1000))
+    return text.strip().removesuffix("...").strip()
+
+
+def describe(section: str, current: Mapping[str, Any] | None = None) -> str:
+    """A table of the section's parameters: name, expected type and range, default, the value
+    in params.yaml (``current``) and the meaning."""
+    cls = schema(section)
+    rows = []
+    for k, f in cls.model_fields.items():
+        row = [k, _expects(cls, k), _yaml_default(cls, k)]
+        if current is not None:
+            v = current.get(k, "(missing)")
+            row.append(_flow(v))
+        row.append(f.description or "")
+        rows.append(row)
+    head = ["name", "expects", "default"] + (["params.yaml"] if current is not None else [])
+    head.append("meaning")
+    widths = [max(len(r[i]) for r in [*rows, head]) for i in range(len(head) - 1)]
+    lines = [f"{section}: {(cls.__doc__ or '').strip().splitlines()[0]}"]
+    for r in [head, *rows]:
+        lines.append("  ".join(c.ljust(w) for c, w in zip(r, widths, strict=False)) + "  " + r[-1])
+    return "\n".join(lines)
+
+
+def read_params_file(path: str | Path) -> dict[str, Any]:
+    """params.yaml as a mapping of sections (one-line errors for a missing file, bad YAML or a
+    top level that is not a mapping)."""
+    p = Path(path)
+    if not p.is_file():
+        raise ParameterError(f"parameter file {p} not found (run from the repository root)")
+    try:
+        text = p.read_text()
+    except (OSError, UnicodeDecodeError) as e:
+        raise ParameterError(f"cannot read {p}: {e}") from None
+    data = load_yaml(text, str(p))
+    if data is None:
+        data = {}
+    if not isinstance(data, dict):
+        raise ParameterError(
+            f"{p} must be a mapping of sections (shared, nominal_ic, ...), got {type(data).__name__}"
+        )
+    return data
+
+
+def merged(
+    section: str,
+    data: Mapping[str, Any],
+    source: str = "params.yaml",
+) -> dict[str, Any]:
+    """``shared`` merged with the section's keys of a parsed params file."""
+    schema(section)
+    if section not in data:
+        raise ParameterError(f"{source} has no section {section!r}: add it (see icmpc params)")
+    out: dict[str, Any] = {}
+    for name in ("shared", section):
+        if name not in data:
+            raise ParameterError(f"{source} has no section {name!r}: add it (see icmpc params)")
+        block = data[name]
+        if not isinstance(block, dict):
+            raise ParameterError(
+                f"{source}: section {name!r} must be a mapping of keys to values, got {block!r}"
+            )
+        out.update(block)
+    return out
