@@ -7,7 +7,6 @@ copy of the checkout; the output-folder lock; the schema's YAML 1.2 numbers."""
 from __future__ import annotations
 
 import os
-import shutil
 import subprocess
 import sys
 import time
@@ -18,6 +17,8 @@ import yaml
 
 from icmpc import cli, params
 from icmpc._io import output_lock
+
+from .checkout import copy_checkout
 
 ROOT = Path(__file__).resolve().parents[1]
 BIN = Path(sys.executable).parent
@@ -325,41 +326,6 @@ def test_params_command_prints_defaults_and_meaning(capsys):
 
 
 # ---------------------------------------------------------------------- the four ways to run
-def _copy_checkout(dst: Path, edit: dict[str, object] | None = None) -> Path:
-    """A committed copy of the checkout (its tracked and untracked-but-not-ignored files, the
-    DVC cache and outputs), with the venv linked and params.yaml edited by ``edit``."""
-    files = subprocess.run(
-        ["git", "ls-files", "-co", "--exclude-standard", "-z"],
-        cwd=ROOT,
-        capture_output=True,
-        text=True,
-        check=True,
-    ).stdout.split("\0")
-    for f in filter(None, files):
-        src = ROOT / f
-        if src.is_file():
-            (dst / f).parent.mkdir(parents=True, exist_ok=True)
-            shutil.copy2(src, dst / f)
-    for d in ("results", "figures", "recordings", "build/notebooks", "report/generated"):
-        if (ROOT / d).is_dir():
-            shutil.copytree(ROOT / d, dst / d, dirs_exist_ok=True)
-    if (ROOT / "report/report.pdf").is_file():
-        shutil.copy2(ROOT / "report/report.pdf", dst / "report/report.pdf")
-    shutil.copytree(ROOT / ".dvc" / "cache", dst / ".dvc" / "cache", dirs_exist_ok=True)
-    (dst / ".venv").symlink_to(ROOT / ".venv")
-    if edit:
-        d = yaml.safe_load((dst / "params.yaml").read_text())
-        for k, v in edit.items():
-            sec, key = k.split(".")
-            d[sec][key] = v
-        (dst / "params.yaml").write_text(yaml.safe_dump(d, sort_keys=False))
-    git = ["git", "-c", "user.name=t", "-c", "user.email=t@t", "-c", "commit.gpgsign=false"]
-    subprocess.run(["git", "init", "-q"], cwd=dst, check=True)
-    subprocess.run(["git", "add", "-A"], cwd=dst, check=True)
-    subprocess.run([*git, "commit", "-qm", "copy"], cwd=dst, check=True)
-    return dst
-
-
 MSG = "ParameterError: horizon must be a positive integer, got -3"
 
 
@@ -378,7 +344,7 @@ def test_icmpc_run_prints_one_line(tmp_path):
 
 @pytest.mark.slow
 def test_dvc_repro_and_exp_run_print_one_line(tmp_path):
-    repo = _copy_checkout(tmp_path / "repo")
+    repo = copy_checkout(tmp_path / "repo")
     before = (repo / "params.yaml").read_bytes()
     # dvc exp run -S: the README's way to change one value; only the failing stage runs
     res = subprocess.run(
