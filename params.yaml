@@ -1,6 +1,8 @@
 # Every section's parameters (the DVC params file). Notebooks take the same keys; the values
 # under `shared` go to every section. Change one and `dvc repro` reruns that section and the
-# report: e.g. `dvc exp run -S mpc2.horizon=30`.
+# report: e.g. `dvc exp run -S mpc2.horizon=30`. `icmpc params SECTION` lists a section's keys
+# with their type, range, default and meaning (the schema: lib/icmpc/params.py); every key is
+# required, unknown keys are errors. Numbers follow YAML 1.2: 1e-9 is a number.
 shared:
   dt: 0.1          # sampling time [s]; the seed never gives it (see icmpc.models)
   x_max: 5.0       # |x_i| <= x_max (Section 1.2.2)

@@ -6,6 +6,7 @@ copy of the checkout; the output-folder lock; the schema's YAML 1.2 numbers."""
 
 from __future__ import annotations
 
+import math
 import os
 import subprocess
 import sys
@@ -14,6 +15,8 @@ from pathlib import Path
 
 import pytest
 import yaml
+from hypothesis import given
+from hypothesis import strategies as st
 
 from icmpc import cli, params
 from icmpc._io import output_lock
@@ -461,3 +464,43 @@ def test_two_runs_into_one_folder_leave_one_runs_files(tmp_path):
 
 def test_readme_bad_value_example_is_the_real_message():
     assert f"`{MSG}`" in (ROOT / "README.md").read_text()
+
+
+# ---------------------------------------------------------------------- properties
+@given(st.integers(min_value=-(10**6), max_value=10**6))
+def test_horizon_accepted_iff_positive_integer(h):
+    raw = {**params.merged("mpc1", PARAMS), "horizon": h}
+    if h > 0:
+        assert params.validate("mpc1", raw).horizon == h
+    else:
+        with pytest.raises(params.ParameterError) as e:
+            params.validate("mpc1", raw)
+        assert str(e.value) == f"horizon must be a positive integer, got {h}"
+
+
+@given(st.floats(allow_nan=True, allow_infinity=True))
+def test_dt_accepted_iff_positive_finite(x):
+    raw = {**params.merged("nominal_ic", PARAMS), "dt": x}
+    if math.isfinite(x) and x > 0:
+        assert params.validate("nominal_ic", raw).dt == x
+    else:
+        with pytest.raises(params.ParameterError) as e:
+            params.validate("nominal_ic", raw)
+        assert str(e.value) == f"dt must be a positive number, got {x!r}"
+
+
+@given(st.floats(allow_nan=False, allow_infinity=False))
+def test_yaml_reads_every_printed_float_as_that_float(x):
+    # YAML 1.2's float rule: Python's shortest repr (1e-09, 1e+16, 0.5) reads back exactly
+    v = params.parse_value(repr(x))
+    assert isinstance(v, float) and v == x
+
+
+@given(st.lists(st.floats(allow_nan=False, allow_infinity=False, width=32), min_size=0, max_size=4))
+def test_offset_needs_exactly_three_numbers(xs):
+    raw = {**params.merged("mpc1", PARAMS), "offset": xs}
+    if len(xs) == 3:
+        assert params.validate("mpc1", raw).offset == tuple(float(x) for x in xs)
+    else:
+        with pytest.raises(params.ParameterError, match=r"^offset must be a list of 3 finite"):
+            params.validate("mpc1", raw)

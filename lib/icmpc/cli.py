@@ -142,9 +142,10 @@ def _notebook(args: argparse.Namespace) -> int:
     over = {k: parse_value(v) for k, v in args.parameter}
     try:
         sections.load_params(args.section, args.params, over, none_keeps=False)
-    except ParameterError:
+    except ParameterError as e:
+        print(f"icmpc: ParameterError: {e}", file=sys.stderr, flush=True)
         _restore_params_after_failed_experiment(Path(args.params))
-        raise
+        return 2
     import papermill as pm
 
     out = _default_out(args.section, args.out).resolve()
@@ -167,16 +168,17 @@ def _notebook(args: argparse.Namespace) -> int:
             extra_arguments=["--IPKernelApp.log_level=CRITICAL"],
         )
     except pm.PapermillExecutionError as e:
-        if e.ename == "ParameterError":
-            _restore_params_after_failed_experiment(Path(args.params))
         if e.ename in _ICMPC_ERRORS:
-            print(f"icmpc: {e.ename}: {e.evalue}", file=sys.stderr)
+            print(f"icmpc: {e.ename}: {e.evalue}", file=sys.stderr, flush=True)
         else:
             print(
                 f"icmpc: {e.ename or 'error'}: {e.evalue} (the executed notebook with the "
                 f"traceback: {nb_out})",
                 file=sys.stderr,
+                flush=True,
             )
+        if e.ename == "ParameterError":
+            _restore_params_after_failed_experiment(Path(args.params))
         return 2
     print(
         f"{args.section}: {nb_in} in {time.perf_counter() - t0:.1f} s: {_where(out, args.section)}"
