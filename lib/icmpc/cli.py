@@ -177,8 +177,12 @@ def _notebook(args: argparse.Namespace) -> int:
                 file=sys.stderr,
                 flush=True,
             )
-        if e.ename == "ParameterError":
-            _restore_params_after_failed_experiment(Path(args.params))
+        _restore_params_after_failed_experiment(Path(args.params))
+        return 2
+    except Exception as e:  # the kernel died, papermill failed: one line, not a traceback
+        msg = str(e).strip().splitlines()[-1] if str(e).strip() else ""
+        print(f"icmpc: {type(e).__name__}: {msg} (notebook: {nb_out})", file=sys.stderr)
+        _restore_params_after_failed_experiment(Path(args.params))
         return 2
     print(
         f"{args.section}: {nb_in} in {time.perf_counter() - t0:.1f} s: {_where(out, args.section)}"
@@ -225,7 +229,7 @@ def _dvc_set_params() -> list[str] | None:
 
 
 def _restore_params_after_failed_experiment(params_file: Path) -> None:
-    """In a ``dvc exp run -S ...`` whose parameters fail, put ``params_file`` back as it is in
+    """In a ``dvc exp run -S ...`` whose stage fails, put ``params_file`` back as it is in
     the experiment's baseline commit, if it differs from it only in the ``-S`` keys (a file with
     other uncommitted edits is left alone, with a note)."""
     base_rev = os.environ.get("DVC_EXP_BASELINE_REV")

@@ -249,7 +249,17 @@ RefParams = Annotated[dict[str, float], BeforeValidator(_ref_params)]
 
 # ------------------------------------------------------------------ the schemas
 class _Section(BaseModel):
+    """Base of every section schema: frozen, unknown keys forbidden, strict types (numpy
+    scalars from a notebook count as the Python number they hold)."""
+
     model_config = ConfigDict(extra="forbid", frozen=True, validate_default=True)
+
+    @model_validator(mode="before")
+    @classmethod
+    def _numpy_scalars(cls, data: Any) -> Any:
+        if isinstance(data, Mapping):
+            return {k: v.item() if isinstance(v, np.generic) else v for k, v in data.items()}
+        return data
 
 
 class Shared(_Section):
