@@ -253,21 +253,31 @@ def test_params_file_missing_and_unreadable(tmp_path, capsys):
 # papermill's own CLI: the check runs in the kernel; the last line of the terminal is the one
 # line. (name, -p pairs, expected)
 PAPERMILL_CASES = [
-    ("04_mpc1", ["horizon", "-3"], "ParameterError: horizon must be a positive integer, got -3"),
     (
         "04_mpc1",
-        ["horizn", "30"],
+        ["-p", "horizon", "-3"],
+        "ParameterError: horizon must be a positive integer, got -3",
+    ),
+    (
+        "04_mpc1",
+        ["-p", "horizn", "30"],
         f"ParameterError: unknown parameter 'horizn' for section 'mpc1'; {KNOWN_MPC}",
     ),
     (
         "02_robust_ic",
-        ["seed", "1.7"],
+        ["-p", "seed", "1.7"],
         "ParameterError: seed must be a non-negative integer, got 1.7",
     ),
     (
         "03_improved_ic",
-        ["heading", "north"],
+        ["-p", "heading", "north"],
         "ParameterError: heading must be a finite number, got 'north'",
+    ),
+    # papermill reads -y with YAML 1.1 (1e-9 a string); the notebook reads it as YAML 1.2
+    (
+        "01_nominal_ic",
+        ["-y", "dt: -1e-9"],
+        "ParameterError: dt must be a positive number, got -1e-09",
     ),
 ]
 
@@ -277,7 +287,7 @@ def test_papermill_cli(name, pairs, expected, tmp_path):
     res = subprocess.run(
         [
             *(str(BIN / "papermill"), f"notebooks/{name}.ipynb", str(tmp_path / "o.ipynb")),
-            *("-p", *pairs, "-p", "out_dir", str(tmp_path)),
+            *(*pairs, "-p", "out_dir", str(tmp_path)),
         ],
         cwd=ROOT,
         env=PLAIN_ENV,

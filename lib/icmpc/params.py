@@ -58,6 +58,7 @@ __all__ = [
     "read_params_file",
     "schema",
     "validate",
+    "yaml12_numbers",
 ]
 
 
@@ -75,20 +76,21 @@ _Loader.yaml_implicit_resolvers = {
     k: [(tag, rx) for tag, rx in v if tag != "tag:yaml.org,2002:float"]
     for k, v in yaml.SafeLoader.yaml_implicit_resolvers.items()
 }
-_Loader.add_implicit_resolver(
-    "tag:yaml.org,2002:float",
-    re.compile(
-        r"""^(?:[-+]?(?:\.[0-9]+|[0-9]+(?:\.[0-9]*)?)(?:[eE][-+]?[0-9]+)?
+_FLOAT_12 = re.compile(
+    r"""^(?:[-+]?(?:\.[0-9]+|[0-9]+(?:\.[0-9]*)?)(?:[eE][-+]?[0-9]+)?
         |[-+]?\.(?:inf|Inf|INF)
         |\.(?:nan|NaN|NAN))$""",
-        re.X,
-    ),
-    list("-+0123456789."),
+    re.X,
 )
+_Loader.add_implicit_resolver("tag:yaml.org,2002:float", _FLOAT_12, list("-+0123456789."))
 
 
 def _float(loader: _Loader, node: yaml.ScalarNode) -> float:
-    text = str(loader.construct_scalar(node)).lower()
+    return _float_text(str(loader.construct_scalar(node)))
+
+
+def _float_text(text: str) -> float:
+    text = text.lower()
     if text.endswith(".inf"):
         return -math.inf if text.startswith("-") else math.inf
     if text == ".nan":
@@ -127,6 +129,18 @@ def load_yaml(text: str, source: str = "params.yaml") -> Any:
         raise ParameterError(f"{where}: invalid YAML: {problem}{hint}") from None
     except yaml.YAMLError as e:
         raise ParameterError(f"{source}: invalid YAML: {e}".replace("\n", " ")) from None
+
+
+def yaml12_numbers(v: Any) -> Any:
+    """Strings that are numbers by YAML 1.2's float rule (``"1e-9"``, as PyYAML's YAML 1.1
+    loader gives them, e.g. papermill's ``-y``) -> float, inside lists and mappings too."""
+    if isinstance(v, str) and _FLOAT_12.match(v) and not re.fullmatch(r"[-+]?[0-9]+", v):
+        return _float_text(v)
+    if isinstance(v, list):
+        return [yaml12_numbers(x) for x in v]
+    if isinstance(v, dict):
+        return {k: yaml12_numbers(x) for k, x in v.items()}
+    return v
 
 
 def parse_value(text: str) -> Any:

@@ -91,7 +91,7 @@ def run(
     the value in params.yaml). Parameters papermill injected that the section does not know
     are an error. ``out_dir`` None: ``runs/<section>/``; ``"."``: the repository root (the
     pipeline's results/, figures/, recordings/)."""
-    from ..params import schema
+    from ..params import schema, yaml12_numbers
 
     known = set(schema(section).model_fields) | {"params_file", "out_dir"}
     unknown = sorted(set(injected_parameters()) - known)
@@ -100,6 +100,8 @@ def run(
             f"unknown parameter {unknown[0]!r} for section {section!r}; "
             f"known: {sorted(known - {'params_file', 'out_dir'})}"
         )
+    # papermill reads -y with YAML 1.1, where 1e-9 is a string: read numbers as YAML 1.2 does
+    overrides = {k: yaml12_numbers(v) for k, v in overrides.items()}
     base = root()
     pf = Path(params_file)
     if out_dir is None:
