@@ -22,7 +22,15 @@ def get(name: str) -> ModuleType:
     """The section module by name."""
     if name not in SECTIONS:
         raise ParameterError(f"unknown section {name!r}; sections are {list(SECTIONS)}")
-    return import_module(f"icmpc.sections.{name}")
+    try:
+        return import_module(f"icmpc.sections.{name}")
+    except ModuleNotFoundError as e:
+        if e.name != f"icmpc.sections.{name}":
+            raise
+        raise ParameterError(
+            f"section {name!r} has a parameter schema (icmpc.params) but no module "
+            f"icmpc/sections/{name}.py"
+        ) from e
 
 
 def run(
