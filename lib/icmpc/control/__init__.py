@@ -4,6 +4,8 @@
 - :class:`VertexControl` (Appendix B), :class:`MinkowskiControl` (Appendix C)
 - :class:`InterpolationControl` (Algorithm 1, nominal and robust),
   :class:`ImprovedInterpolationControl` (Algorithm 2: lifted (1.20)-(1.21), Minkowski (1.22))
+- :class:`ExplicitInterpolationControl`: Algorithm 1's partition of C_N and its affine laws,
+  no optimization online
 - :func:`design_tracking_ic`: the tracking IC on the robot-frame error (both inputs,
   curved references, robust for the exact unicycle step)
 - :class:`MPC` (eqs. (2.5)-(2.11); ``prediction="frozen"`` is MPC1, ``"time-varying"`` MPC2)
@@ -18,6 +20,7 @@ from .base import (
     MPCResult,
     VertexResult,
 )
+from .explicit import ExplicitInterpolationControl
 from .interpolation import (
     ICDesign,
     ImprovedInterpolationControl,
@@ -35,6 +38,7 @@ __all__ = [
     "LQR",
     "MPC",
     "ControlResult",
+    "ExplicitInterpolationControl",
     "ICDesign",
     "ICResult",
     "ImprovedInterpolationControl",

@@ -16,6 +16,7 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 from scipy.linalg.lapack import dgesv as _dgesv
 
+from .. import _lp
 from .._lp import solve_lp
 from ..errors import DimensionError, InfeasibleError, SolverError
 
@@ -45,6 +46,7 @@ LP_SOLVERS = ("daqp", "highs")
 PRIMAL_TOL = 1e-10
 
 _BIG = 1e30
+_TIGHT = ("primal_feasibility_tolerance", "dual_feasibility_tolerance")
 
 
 @dataclass(frozen=True)
@@ -148,6 +150,9 @@ class StepLP:
         self._lower_nb = self._lower[:nb]
         #: how many solves were not certified by DAQP and went to HiGHS (a diagnostic)
         self.fallbacks = 0
+        #: whether the last solve's optimum is certified unique (a strictly complementary
+        #: vertex); False when unknown (HiGHS)
+        self.last_unique = False
 
     def solve(self, h: Array) -> tuple[Array, float, int]:
         """Returns (z, solve time [s], exit flag: 1 optimal, -1 infeasible, else failure)."""
@@ -169,6 +174,7 @@ class StepLP:
             if flag == 2:  # DAQP's "soft optimal" is optimal for hard constraints here
                 flag = 1
             certified = False
+            self.last_unique = False
             if flag == 1:
                 z, certified = self._polish(z, info["lam"], h)
             if not certified:
@@ -179,9 +185,8 @@ class StepLP:
                 self.fallbacks += 1
                 z, flag = self.solve_cold(h)
         else:
-            res = solve_lp(self.c, self.G, h, lb=self.lb, ub=self.ub)
-            flag = 1 if res.status == "optimal" else (-1 if res.status == "infeasible" else -3)
-            z = res.x if res.x is not None else np.zeros(self._nb)
+            self.last_unique = False
+            z, flag = self.solve_cold(h)
         return z, time.perf_counter() - t0, flag
 
     def _polish(self, z: Array, lam: Array, h: Array) -> tuple[Array, bool]:
@@ -211,12 +216,22 @@ class StepLP:
         if info != 0:
             return z, False
         ok = bool(np.all(mu[~low] >= -1e-10) and np.all(mu[low] <= 1e-10))
+        # strictly complementary (every active multiplier away from 0): the optimum is the
+        # unique minimizer, no tie-break needed
+        self.last_unique = ok and bool(np.min(np.abs(mu)) > 1e-9)
         return np.asarray(zp, dtype=float), ok
 
     def solve_cold(self, h: Array) -> tuple[Array, int]:
         """The same LP solved from scratch by HiGHS: the confirmation of a fast solver's
         "infeasible" (or failure) before it becomes a verdict. Returns (z, exit flag)."""
-        res = solve_lp(self.c, self.G, h, lb=self.lb, ub=self.ub)
+        hs = _lp._solver()
+        for opt in _TIGHT:  # HiGHS' 1e-7 defaults would let c be off by ~1e-8 on a boundary
+            hs.setOptionValue(opt, 1e-10)
+        try:
+            res = solve_lp(self.c, self.G, h, lb=self.lb, ub=self.ub)
+        finally:
+            for opt in _TIGHT:
+                hs.setOptionValue(opt, 1e-7)
         flag = 1 if res.status == "optimal" else (-1 if res.status == "infeasible" else -3)
         return (res.x if res.x is not None else np.zeros(self._nb)), flag
 
@@ -299,13 +314,17 @@ class InputSet:
                 else:
                     lo[k] = max(lo[k], bound)
             self._box = (lo, hi)
+            self._bounds = list(zip(lo.tolist(), hi.tolist(), strict=True))
 
     def admissible(self, u: Array) -> Array:
+        """u itself when it is in U, else its projection (box) or scaling (polytope)."""
         if self._box is not None:
-            lo, hi = self._box
-            if np.all(u >= lo) and np.all(u <= hi):
+            vals = u.tolist()  # plain floats: far cheaper than numpy for a few inputs
+            if all(a <= v <= b for v, (a, b) in zip(vals, self._bounds, strict=True)):
                 return u
-            return np.minimum(np.maximum(u, lo), hi)
+            return np.array(
+                [min(max(v, a), b) for v, (a, b) in zip(vals, self._bounds, strict=True)]
+            )
         gam = float(np.max(self._Fg @ u))
         if gam <= 1.0:
             return u

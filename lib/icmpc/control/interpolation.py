@@ -223,7 +223,10 @@ class InterpolationControl:
         # gauge <= 1 + tol proves (r_v, c) = (x, 1) feasible: if both solvers still fail
         # (x on the boundary, where the LP's feasible set is the single point c = 1), use it
         c_star = min(1.0, max(0.0, float(z[self.n]))) if flag == 1 else 1.0
-        r_v = self._split(x_, c_star, z[: self.n] if flag == 1 else x_)
+        if flag == 1 and self._lp.last_unique:
+            r_v = z[: self.n].copy()  # a unique optimum: nothing to break
+        else:
+            r_v = self._split(x_, c_star, z[: self.n] if flag == 1 else x_)
         u = self.inputs.admissible(self.vc.feedback(r_v) + self.K @ (x_ - r_v))
         return ICResult(u=u, solve_time=time.perf_counter() - t0, c=c_star, r_v=r_v, r_o=x_ - r_v)
 
@@ -417,7 +420,11 @@ class ImprovedInterpolationControl:
             # boundary: the feasible set is the point c = 1; build it from the gauge LP
             c_star = 1.0
             z = self._boundary_point(x_, V)
-        zr = self._tie_break(x_, h, c_star, z)
+        zr = (
+            z[:-1].copy()
+            if flag == 1 and self._lp.last_unique
+            else self._tie_break(x_, h, c_star, z)
+        )
         if self.variant == "lifted":
             r_v = zr[:n]
             u = self.inputs.admissible(zr[n : n + m] + self.K @ (x_ - r_v))  # (1.21)

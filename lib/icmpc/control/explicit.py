@@ -1,0 +1,309 @@
+r"""Explicit interpolation control: Algorithm 1's own output, "the state space partition of
+:math:`C_N`" and "the feedback control laws over the partitions", evaluated online without
+any optimization.
+
+Offline. The optimal interpolation coefficient is the lower boundary of a convex hull,
+
+.. math::
+
+    c^*(x) = \min \{c : (x, c) \in H\}, \qquad
+    H = \mathrm{conv}\big((C_N \times \{1\}) \cup (\Omega \times \{0\})\big) \subset
+    \mathbb{R}^{n+1},
+
+(:math:`x = c\,x_v + (1-c)\,x_o` with :math:`x_v \in C_N`, :math:`x_o \in \Omega` is exactly
+:math:`(x, c) \in H`). H is the hull of the lifted vertices :math:`(v_i, 1)` of
+:math:`C_N` and :math:`(o_k, 0)` of :math:`\Omega`; its *lower* facets (outward normal with
+a negative c-component, other than the bottom :math:`\Omega \times \{0\}`) are the graph of
+:math:`c^*` over :math:`C_N \setminus \Omega`, so :math:`c^*(x) = \max_j (a_j^T x + b_j)`
+there. qhull returns these facets triangulated into n-simplices :math:`S_s` of lifted
+vertices; over the projected simplex, the barycentric coordinates
+:math:`\lambda(x) = T_s [x; 1]` are affine and give the split
+
+.. math::
+
+    c = \sum_{i \in V_s} \lambda_i, \qquad r_v = \sum_{i \in V_s} \lambda_i v_i, \qquad
+    r_o = \sum_{k \in O_s} \lambda_k o_k,
+
+(:math:`V_s`, :math:`O_s`: the simplex's vertices from :math:`C_N` and from
+:math:`\Omega`), and the interpolated input of Algorithm 1, line 7,
+
+.. math::
+
+    u = \sum_{i \in V_s} \lambda_i\, u_v(v_i) + K \sum_{k \in O_s} \lambda_k o_k
+      = L_s x + l_s,
+
+with the vertex values :math:`u_v(v_i)` of vertex control (App. B). This is a valid IC
+input everywhere (a vertex control on a triangulation of :math:`C_N` with the same vertex
+values, interpolated with u = K x on :math:`\Omega`), so the successor's c does not exceed
+c; where the LP's optimal split is unique it is the LP's input (the facets of H that are not
+simplices are exactly where the split is not unique).
+
+Online. Inside :math:`\Omega`, u = K x. Else the facet of largest :math:`a_j^T x + b_j`
+(one matrix-vector product, which also gives the gauge of x in :math:`C_N`), a barycentric
+test among that facet's simplices, and one affine evaluation.
+"""
+
+from __future__ import annotations
+
+import json
+import time
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+from numpy.typing import ArrayLike, NDArray
+from scipy.spatial import ConvexHull, QhullError
+
+from ..errors import IcmpcError
+from ..polytope import Polytope
+from .base import ICResult, check_state
+from .interpolation import ICDesign
+from .vertex import VertexControl, _outside
+
+__all__ = ["ExplicitInterpolationControl"]
+
+Array = NDArray[np.float64]
+
+
+@dataclass(frozen=True)
+class _Partition:
+    simplices: NDArray[np.int_]  # (S, n+1) indices into the lifted points
+    facet_of: NDArray[np.int_]  # (S,) facet index of each simplex
+    E: Array  # (F, n) facet functions c = E x + e
+    e: Array  # (F,)
+    T: Array  # (S, n+1, n+1) barycentric maps lambda = T [x; 1]
+    L: Array  # (S, m, n) input laws u = L x + l
+    l: Array  # (S, m)
+    a: Array  # (S, n) c = a x + b per simplex
+    b: Array  # (S,)
+    simplicial: NDArray[np.bool_]  # (F,) the facet is one simplex (a unique split)
+
+
+class ExplicitInterpolationControl:
+    r"""Explicit IC (module docstring): the partition of :math:`C_N \setminus \Omega` into
+    simplices with one affine law each, and u = K x on :math:`\Omega`. Build it with
+    :meth:`from_design` (nominal or robust design, any dimension that qhull handles in
+    :math:`\mathbb{R}^{n+1}`), call :meth:`control` per step, :meth:`to_json` /
+    :meth:`to_c_header` to export.
+
+    Raises
+    ------
+    IcmpcError
+        If qhull cannot build the hull, or a lower facet is degenerate.
+    """
+
+    def __init__(
+        self,
+        K: ArrayLike,
+        Omega: Polytope,
+        vertex_control: VertexControl,
+        tol: float = 1e-9,
+    ) -> None:
+        self.Omega, self.C_N = Omega.minimal(), vertex_control.C_N
+        n = self.C_N.dim
+        self.n, self.tol = n, tol
+        self.K = np.asarray(K, dtype=float).reshape(-1, n)
+        self.m = self.K.shape[0]
+        V = self.C_N.vertices
+        Uv = vertex_control.vertex_values  # one per vertex of vertex_control.C_N, in order
+        O = self.Omega.vertices
+        self.inputs = vertex_control.inputs
+        Fo, go, _ = self.Omega._normalized
+        self._Fo, self._go_tol = Fo, go * (1 + tol)
+        FN, gN, _ = self.C_N._normalized
+        self._FgN = FN / gN[:, None]
+        self._part = self._build(V, Uv, O)
+        p = self._part
+        # one product gives the gauge rows and the facet functions: [F_N/g_N; E] x + [0; e]
+        self._M = np.vstack([self._FgN, p.E])
+        self._off = np.concatenate([np.zeros(self._FgN.shape[0]), p.e])
+        self._nF = self._FgN.shape[0]
+        self._Lfull = np.concatenate([p.L, p.l[:, :, None]], axis=2)  # [L | l] per region
+        self._by_facet = [np.flatnonzero(p.facet_of == j) for j in range(p.E.shape[0])]
+        self._Tx = np.ascontiguousarray(p.T[:, :, :n])
+        self._Tc = np.ascontiguousarray(p.T[:, :, n])
+
+    @classmethod
+    def from_design(cls, d: ICDesign) -> ExplicitInterpolationControl:
+        """The explicit law of Algorithm 1 for a design of :func:`design_ic` (or
+        :func:`design_tracking_ic`), with the (robust) vertex values of vertex control."""
+        return cls(d.K, d.Omega, VertexControl(d.A, d.B, d.C_N, d.U, d.W, d.D))
+
+    def _build(self, V: Array, Uv: Array, O: Array) -> _Partition:
+        n = self.n
+        nv = len(V)
+        P = np.vstack([np.hstack([V, np.ones((nv, 1))]), np.hstack([O, np.zeros((len(O), 1))])])
+        Y = np.vstack([Uv, O @ self.K.T])  # the input carried by each lifted point
+        try:
+            hull = ConvexHull(P, qhull_options="Qt")
+        except QhullError as e:
+            raise IcmpcError(f"qhull could not build the hull of the IC graph: {e}") from e
+        eq = hull.equations  # rows [nx, nc, off]: nx x + nc c + off <= 0 inside
+        scale = max(1.0, float(np.max(np.abs(P))))
+        lower = (eq[:, n] < -1e-9) & (np.linalg.norm(eq[:, :n], axis=1) > 1e-9)
+        idx = np.flatnonzero(lower)
+        if idx.size == 0:
+            raise IcmpcError("the IC graph has no interpolation facets (is C_N = Omega?)")
+        # c = -(nx x + off) / nc on the facet; group coplanar simplices into facets
+        E = -eq[idx, :n] / eq[idx, n][:, None]
+        e0 = -eq[idx, n + 1] / eq[idx, n]
+        key = np.round(np.hstack([E, e0[:, None]]) / (1e-9 * scale)).astype(np.int64)
+        _, facet_of = np.unique(key, axis=0, return_inverse=True)
+        facet_of = facet_of.reshape(-1)
+        nF = int(facet_of.max()) + 1
+        Ef = np.zeros((nF, n))
+        ef = np.zeros(nF)
+        Ef[facet_of] = E
+        ef[facet_of] = e0
+        simp = hull.simplices[idx]
+        S = len(simp)
+        T = np.empty((S, n + 1, n + 1))
+        L = np.empty((S, self.m, n))
+        lc = np.empty((S, self.m))
+        a = np.empty((S, n))
+        b = np.empty(S)
+        keep = np.ones(S, dtype=bool)
+        for s, verts in enumerate(simp):
+            Xs = np.vstack([P[verts, :n].T, np.ones((1, n + 1))])  # [x_i; 1] columns
+            if abs(np.linalg.det(Xs)) < 1e-12 * scale**n:
+                # a sliver: its projection has no volume (a nearly vertical facet of H);
+                # the neighbouring regions cover its points
+                keep[s] = False
+                continue
+            Ts = np.linalg.inv(Xs)  # lambda = Ts [x; 1]
+            T[s] = Ts
+            G = Y[verts].T @ Ts  # u = sum lambda_i y_i
+            L[s], lc[s] = G[:, :n], G[:, n]
+            cv = P[verts, n] @ Ts  # c = sum lambda_i c_i
+            a[s], b[s] = cv[:n], cv[n]
+        simp, facet_of, T, L, lc, a, b = (
+            simp[keep],
+            facet_of[keep],
+            T[keep],
+            L[keep],
+            lc[keep],
+            a[keep],
+            b[keep],
+        )
+        used = np.unique(facet_of)  # facets left with a region, renumbered
+        renum = np.full(nF, -1)
+        renum[used] = np.arange(used.size)
+        facet_of = renum[facet_of]
+        Ef, ef = Ef[used], ef[used]
+        counts = np.bincount(facet_of, minlength=used.size)
+        return _Partition(simp, facet_of, Ef, ef, T, L, lc, a, b, counts == 1)
+
+    # ------------------------------------------------------------------ online
+    @property
+    def n_regions(self) -> int:
+        """Number of simplicial regions of :math:`C_N \\setminus \\Omega` (plus Omega)."""
+        return int(self._part.simplices.shape[0])
+
+    def region(self, x: Array) -> int:
+        """The simplex that holds x (-1 inside Omega)."""
+        if (self._Fo @ x <= self._go_tol).all():
+            return -1
+        s = self._M @ x
+        j = int(np.argmax(s[self._nF :] + self._part.e))
+        cands = self._by_facet[j]
+        if cands.size == 1:
+            return int(cands[0])
+        lam = np.einsum("sij,j->si", self._Tx[cands], x) + self._Tc[cands]
+        return int(cands[int(np.argmax(lam.min(axis=1)))])
+
+    def control(self, x: ArrayLike) -> ICResult:
+        r"""The explicit IC input at x; raises InfeasibleError outside C_N (gauge given).
+
+        One product :math:`[F_N/g_N; E] x + [0; e]` gives the gauge of x in :math:`C_N` and
+        every facet function; :math:`c^* = \max(0, \max_j (E x + e)_j)`, and
+        :math:`c^* = 0` is exactly :math:`x \in \Omega` (u = K x there)."""
+        t0 = time.perf_counter()
+        x_ = check_state(x, self.n, "ExplicitInterpolationControl")
+        s = self._M @ x_
+        s += self._off
+        nF = self._nF
+        gam = float(s[:nF].max())
+        if gam > 1 + self.tol:
+            raise _outside(x_, gam, "C_N")
+        f = s[nF:]
+        j = int(f.argmax())
+        c = float(f[j])
+        if c <= self.tol:  # c* = 0: x in Omega
+            return ICResult(
+                u=self.inputs.admissible(self.K @ x_),
+                solve_time=time.perf_counter() - t0,
+                c=0.0,
+                r_v=0.0 * x_,
+                r_o=x_,
+            )
+        cands = self._by_facet[j]
+        if cands.size == 1:
+            k = int(cands[0])
+        else:
+            lam = np.einsum("sij,j->si", self._Tx[cands], x_) + self._Tc[cands]
+            k = int(cands[int(np.argmax(lam.min(axis=1)))])
+        G = self._Lfull[k]
+        u = self.inputs.admissible(G[:, :-1] @ x_ + G[:, -1])
+        return ICResult(u=u, solve_time=time.perf_counter() - t0, c=min(1.0, c), r_v=x_, r_o=x_)
+
+    # ------------------------------------------------------------------ export
+    def to_dict(self) -> dict[str, object]:
+        """The partition and laws as plain lists (the JSON of :meth:`to_json`)."""
+        p = self._part
+        P = np.vstack([self.C_N.vertices, self.Omega.vertices])
+        return {
+            "n": self.n,
+            "m": self.m,
+            "K": self.K.tolist(),
+            "omega": {"F": self._Fo.tolist(), "g": (self._go_tol / (1 + self.tol)).tolist()},
+            "cn_gauge_rows": self._FgN.tolist(),
+            "facets": {"E": p.E.tolist(), "e": p.e.tolist()},
+            "regions": [
+                {
+                    "facet": int(p.facet_of[s]),
+                    "vertices": P[p.simplices[s]].tolist(),
+                    "L": p.L[s].tolist(),
+                    "l": p.l[s].tolist(),
+                    "a": p.a[s].tolist(),
+                    "b": float(p.b[s]),
+                    "T": p.T[s].tolist(),
+                }
+                for s in range(self.n_regions)
+            ],
+        }
+
+    def to_json(self, path: str | Path) -> int:
+        """Write the partition and laws to JSON; returns the number of bytes."""
+        text = json.dumps(self.to_dict(), indent=1) + "\n"
+        Path(path).write_text(text)
+        return len(text.encode())
+
+    def to_c_header(self, path: str | Path, name: str = "icmpc_eic") -> int:
+        """A C header of constant arrays (facet functions, barycentric maps, laws) for an
+        embedded evaluation; returns the number of bytes."""
+        p = self._part
+
+        def arr(tag: str, a: Array) -> str:
+            flat = ", ".join(f"{v:.17g}" for v in np.asarray(a, dtype=float).reshape(-1))
+            return f"static const double {name}_{tag}[{a.size}] = {{{flat}}};\n"
+
+        text = (
+            f"/* explicit interpolation control: {self.n_regions} regions, n = {self.n}, "
+            f"m = {self.m} (generated by icmpc) */\n"
+            f"#define {name.upper()}_N {self.n}\n#define {name.upper()}_M {self.m}\n"
+            f"#define {name.upper()}_FACETS {p.E.shape[0]}\n"
+            f"#define {name.upper()}_REGIONS {self.n_regions}\n"
+            + arr("K", self.K)
+            + arr("omega_F", self._Fo)
+            + arr("omega_g", self._go_tol / (1 + self.tol))
+            + arr("facet_E", p.E)
+            + arr("facet_e", p.e)
+            + f"static const int {name}_facet_of[{self.n_regions}] = {{"
+            + ", ".join(str(int(j)) for j in p.facet_of)
+            + "};\n"
+            + arr("T", p.T)
+            + arr("L", p.L)
+            + arr("l", p.l)
+        )
+        Path(path).write_text(text)
+        return len(text.encode())
