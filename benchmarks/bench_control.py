@@ -201,6 +201,28 @@ def mpc_cvxpy(N, Q, R, u_min, u_max, prediction):
     return rebuild, param
 
 
+def machine_info() -> dict[str, Any]:
+    """Facts about the machine (platform, CPU model and count, Python and numpy versions)."""
+    import os
+    import platform
+
+    cpu = platform.processor() or platform.machine()
+    try:
+        for line in Path("/proc/cpuinfo").read_text().splitlines():
+            if line.startswith("model name"):
+                cpu = line.split(":", 1)[1].strip()
+                break
+    except OSError:
+        pass
+    return {
+        "platform": platform.platform(),
+        "cpu": cpu,
+        "cpus": os.cpu_count(),
+        "python": platform.python_version(),
+        "numpy": np.__version__,
+    }
+
+
 def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description="controller benchmark")
     ap.add_argument("--steps", type=int, default=200, help="closed-loop steps for icmpc timings")
@@ -358,6 +380,10 @@ def main(argv: list[str] | None = None) -> int:
 
     args.out.parent.mkdir(parents=True, exist_ok=True)
     args.out.write_text(json.dumps(rows, indent=2) + "\n")
+    # the machine the timings were measured on, beside them (the report names it)
+    args.out.with_name(args.out.stem + "_machine.json").write_text(
+        json.dumps(machine_info(), indent=2) + "\n"
+    )
     print(f"{'case':<28} {'method':<14} {'median us':>10} {'p90 us':>10}  ratio (target)")
     for r in rows:
         note = ""

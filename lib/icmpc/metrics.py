@@ -7,6 +7,7 @@ from typing import Any
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
+from .errors import DimensionError
 from .polytope import Polytope
 from .simulate import Trajectory
 
@@ -62,3 +63,20 @@ def round_floats(obj: Any, digits: int = 9) -> Any:
     if isinstance(obj, np.bool_):
         return bool(obj)
     return obj
+
+
+def settling_time(t: ArrayLike, error: ArrayLike, fraction: float = 0.02) -> float:
+    """The first time from which the error norm stays at or below ``fraction`` of its initial
+    norm (the usual 2 % settling time); the last time if it never settles, 0 if it starts at 0.
+    """
+    tt = np.asarray(t, dtype=float).reshape(-1)
+    e = np.linalg.norm(np.atleast_2d(np.asarray(error, dtype=float)), axis=1)
+    if tt.shape != e.shape:
+        raise DimensionError(f"t and error need the same length, got {tt.shape} and {e.shape}")
+    if e[0] == 0.0:
+        return 0.0
+    outside = np.flatnonzero(e > fraction * e[0])
+    if outside.size == 0:
+        return float(tt[0])
+    k = int(outside[-1]) + 1
+    return float(tt[min(k, len(tt) - 1)])
