@@ -25,10 +25,10 @@ improved_ic:
   v: 1.0
   N: 10
   steps: 150
-  variant: lifted  # lifted: (1.20)-(1.21); minkowski: (1.22)
+  variant: lifted  # lifted: (1.20)-(1.21); minkowski: (1.22) (both are run; this one is recorded)
   Q: [1.0, 1.0]
   R: 1.0
-  pose0: [0.0, -4.5, 2.5]
+  pose0: [0.0, -4.5, 0.75]   # error (-4.5, 0.75): inside C_10, far outside Omega (c > 0 at first)
   heading: 0.0     # the line: the x axis
 mpc1:
   horizon: 20

@@ -1,8 +1,17 @@
-"""Matplotlib figures of the report (PDF with TrueType fonts for LaTeX, PNG for a look)."""
+"""Matplotlib figures of the report (PDF with TrueType fonts for LaTeX, PNG for a look).
+
+Every figure is made at the size it is printed at: :data:`HALF_WIDTH` for the figures the
+report sets side by side (``width=0.49\\textwidth``, 3.16 in on A4 with 2.3 cm margins) and
+:data:`FULL_WIDTH` for those at ``\\textwidth`` (6.46 in), with ``savefig.bbox`` left at the
+figure's own size, so that the text is printed at its font size: at least
+:data:`MIN_FONT_PT` (8 pt), which ``tests/test_figures.py`` checks against the include widths
+in ``report/sections/*.tex``."""
 
 from __future__ import annotations
 
+from collections.abc import Mapping
 from pathlib import Path
+from typing import Any
 
 import matplotlib
 
@@ -15,17 +24,42 @@ from .control.vertex import VertexControl
 from .polytope import Polytope
 from .simulate import Trajectory
 
-__all__ = ["phase_plane", "save", "states_and_input", "tracking_errors", "tracking_plane"]
+__all__ = [
+    "FULL_WIDTH",
+    "HALF_WIDTH",
+    "MIN_FONT_PT",
+    "comparison",
+    "phase_plane",
+    "save",
+    "states_and_input",
+    "tracking_errors",
+    "tracking_plane",
+    "variants",
+]
+
+HALF_WIDTH = 3.15  # inches: printed at 0.49 \textwidth = 3.16 in
+FULL_WIDTH = 6.4  # inches: printed at \textwidth = 6.46 in
+MIN_FONT_PT = 8.0
 
 plt.rcParams.update(
     {
         "pdf.fonttype": 42,
         "ps.fonttype": 42,
-        "font.size": 9,
+        "font.size": 8.5,
+        "axes.titlesize": 9,
+        "axes.labelsize": 8.5,
+        "xtick.labelsize": 8,
+        "ytick.labelsize": 8,
+        "legend.fontsize": 8,
+        "legend.framealpha": 0.85,
         "axes.grid": True,
         "grid.alpha": 0.3,
+        "lines.linewidth": 1.2,
         "figure.dpi": 110,
-        "savefig.bbox": "tight",
+        "figure.constrained_layout.use": True,
+        # the PDF is the figure's own size (no tight bbox): printed at the include width
+        # the text has its font size
+        "savefig.bbox": None,
     }
 )
 
@@ -48,24 +82,84 @@ def _closed(V: np.ndarray) -> np.ndarray:
     return np.vstack([V, V[:1]])
 
 
+ERROR_LABELS_2 = ("$e_1 = y$ [m]", r"$e_2 = \theta$ [rad]")
+_BOUND = {"color": "0.35", "ls": (0, (4, 2)), "lw": 0.8}
+RUN_COLORS = ("C3", "C1", "C4", "C5")  # closed loops: red, orange, ... (sets use C0, C2, grey)
+
+
+def _bounds(ax: Any, lo: float | None, hi: float | None, label: str | None = None) -> None:
+    """Dashed horizontal lines at an input's bounds."""
+    first = True
+    for b in (lo, hi):
+        if b is not None and np.isfinite(b):
+            ax.axhline(b, **_BOUND, label=label if first else None)
+            first = False
+
+
 def states_and_input(
-    traj: Trajectory, labels: tuple[str, ...] = ("$e_1 = y$", r"$e_2 = \theta$"), title: str = ""
+    traj: Trajectory,
+    labels: tuple[str, ...] = ERROR_LABELS_2,
+    title: str = "",
+    u_max: float | None = None,
+    speed: np.ndarray | None = None,
 ) -> Figure:
-    """Error states, input and (IC) the interpolation coefficient over time (Figs. 2-4)."""
-    rows = 3 if traj.c is not None else 2
-    fig, ax = plt.subplots(rows, 1, figsize=(6.0, 1.9 * rows), sharex=True)
+    """Error states, the input u = ω with its bounds, (IC) the interpolation coefficient c
+    and (robust IC) the speed sequence v(k) over time (Figs. 2-4)."""
+    rows = 2 + (traj.c is not None) + (speed is not None)
+    fig, axs = plt.subplots(rows, 1, figsize=(HALF_WIDTH, 0.35 + 1.15 * rows), sharex=True)
+    ax = list(np.atleast_1d(axs))
     t = traj.t
     for i in range(traj.error.shape[1]):
         ax[0].plot(t, traj.error[:, i], label=labels[i] if i < len(labels) else f"$e_{i + 1}$")
-    ax[0].set_ylabel("error state")
-    ax[0].legend(loc="upper right")
-    u = traj.u[:, -1]
-    ax[1].step(t[:-1], u, where="post", color="C3")
-    ax[1].set_ylabel(r"$u = \omega$")
+    ax[0].set_ylabel("error")
+    ax[0].legend(loc="lower right", ncol=2)
+    ax[1].step(t[:-1], traj.u[:, -1], where="post", color="C3", label=r"$u = \omega$")
+    if u_max is not None:
+        _bounds(ax[1], -u_max, u_max, r"$\pm u_{max}$")
+        ax[1].set_ylim(-1.25 * u_max, 1.25 * u_max)
+    ax[1].set_ylabel(r"$\omega$ [rad/s]")
+    ax[1].legend(loc="lower right", ncol=2)
+    r = 2
     if traj.c is not None:
-        ax[2].step(t[:-1], traj.c, where="post", color="C2")
-        ax[2].set_ylabel("$c$")
-        ax[2].set_ylim(-0.05, 1.05)
+        ax[r].step(t[:-1], traj.c, where="post", color="C2")
+        ax[r].set_ylabel("$c$")
+        ax[r].set_ylim(-0.05, 1.05)
+        r += 1
+    if speed is not None:
+        ax[r].step(t[:-1], speed, where="post", color="C5", lw=0.8)
+        ax[r].set_ylabel("$v(k)$ [m/s]")
+    ax[-1].set_xlabel("time [s]")
+    if title:
+        ax[0].set_title(title)
+    fig.align_ylabels(ax)
+    return fig
+
+
+def variants(runs: Mapping[str, Trajectory], u_max: float | None = None, title: str = "") -> Figure:
+    """Several runs of the same task over time (the improved IC's lifted (1.20)-(1.21) and
+    Minkowski (1.22) variants): lateral and heading error, turn rate with its bounds, c."""
+    has_c = any(tr.c is not None for tr in runs.values())
+    rows = 3 + has_c
+    fig, axs = plt.subplots(rows, 1, figsize=(HALF_WIDTH, 0.35 + 1.05 * rows), sharex=True)
+    ax = list(axs)
+    styles = ("-", (0, (3, 1.5)), ":", "-.")
+    for j, (name, tr) in enumerate(runs.items()):
+        ls, col = styles[j % len(styles)], RUN_COLORS[j % len(RUN_COLORS)]
+        ax[0].plot(tr.t, tr.error[:, 0], color=col, ls=ls, label=name)
+        ax[1].plot(tr.t, tr.error[:, 1], color=col, ls=ls, label=name)
+        ax[2].step(tr.t[:-1], tr.u[:, -1], where="post", color=col, ls=ls, label=name)
+        if tr.c is not None:
+            ax[3].step(tr.t[:-1], tr.c, where="post", color=col, ls=ls, label=name)
+    ax[0].set_ylabel(ERROR_LABELS_2[0].replace("$e_1 = y$", "$y$"))
+    ax[1].set_ylabel(r"$\theta$ [rad]")
+    ax[2].set_ylabel(r"$\omega$ [rad/s]")
+    if u_max is not None:
+        _bounds(ax[2], -u_max, u_max)
+        ax[2].set_ylim(-1.25 * u_max, 1.25 * u_max)
+    if has_c:
+        ax[3].set_ylabel("$c$")
+        ax[3].set_ylim(-0.05, 1.05)
+    ax[0].legend(loc="lower right")
     ax[-1].set_xlabel("time [s]")
     if title:
         ax[0].set_title(title)
@@ -78,103 +172,175 @@ def phase_plane(
     traj: Trajectory | None = None,
     vertex_control: VertexControl | None = None,
     title: str = "",
+    others: Mapping[str, Trajectory] | None = None,
+    max_rays: int = 12,
+    labels: tuple[str, str] = ERROR_LABELS_2,
 ) -> Figure:
-    """The sets (Omega, C_N, X) in the error plane, the closed-loop path, and the simplicial
-    partition of vertex control (App. B)."""
-    fig, ax = plt.subplots(figsize=(5.0, 4.2))
-    styles = {"X": ("0.5", "--"), "C_N": ("C0", "-"), "C_max": ("C4", ":"), "Omega": ("C2", "-")}
+    """The sets (Omega, C_N, X) in the error plane, the closed-loop path(s), and the simplicial
+    partition of vertex control (App. B), thinned to at most ``max_rays`` rays (every k-th
+    vertex of C_N; the legend says which)."""
+    fig, ax = plt.subplots(figsize=(HALF_WIDTH, 3.3))
+    styles = {"X": ("0.45", "--"), "C_N": ("C0", "-"), "C_max": ("C4", ":"), "Omega": ("C2", "-")}
     for name, P in sets.items():
         color, ls = styles.get(name, ("k", "-"))
         V = _closed(P.vertices)
         label = {"C_N": "$C_N$", "Omega": r"$\Omega_{max}$", "C_max": "$C_{max}$"}.get(name, name)
-        ax.plot(V[:, 0], V[:, 1], color=color, ls=ls, lw=1.3, label=label)
+        ax.plot(V[:, 0], V[:, 1], color=color, ls=ls, lw=1.2, label=label)
         if name in ("Omega", "C_N"):
-            ax.fill(V[:, 0], V[:, 1], color=color, alpha=0.08)
+            ax.fill(V[:, 0], V[:, 1], color=color, alpha=0.08, lw=0)
     if vertex_control is not None:
         Vc = vertex_control.C_N.vertices
-        for v in Vc:
-            ax.plot([0, v[0]], [0, v[1]], color="C0", lw=0.4, alpha=0.6)
+        k = max(1, int(np.ceil(len(Vc) / max_rays)))
+        shown = Vc[::k]
+        lab = "vertex-control partition" if k == 1 else f"partition: every {k}th of {len(Vc)} rays"
+        for j, v in enumerate(shown):
+            ax.plot(
+                [0, v[0]], [0, v[1]], color="C0", lw=0.4, alpha=0.5, label=lab if j == 0 else None
+            )
+    runs: dict[str, Trajectory] = {}
     if traj is not None:
-        E = traj.error
-        ax.plot(E[:, 0], E[:, 1], ".-", color="C3", ms=2.5, lw=0.8, label="closed loop")
-        ax.plot(E[0, 0], E[0, 1], "o", color="C3", ms=5)
-    ax.set_xlabel("$e_1$")
-    ax.set_ylabel("$e_2$")
-    ax.legend(loc="best", fontsize=8)
+        runs["closed loop"] = traj
+    runs.update(others or {})
+    for j, (name, tr) in enumerate(runs.items()):
+        E = tr.error
+        col = RUN_COLORS[j % len(RUN_COLORS)]
+        if j == 0:
+            ax.plot(E[:, 0], E[:, 1], ".-", color=col, ms=2.0, lw=0.8, label=name)
+        else:
+            ax.plot(E[:, 0], E[:, 1], color=col, ls=(0, (3, 1.5)), lw=1.0, label=name)
+        ax.plot(E[0, 0], E[0, 1], "o", color=col, ms=4)
+    ax.set_xlabel(labels[0])
+    ax.set_ylabel(labels[1])
+    fig.legend(loc="outside lower center", ncol=2)
     if title:
         ax.set_title(title)
     return fig
 
 
-def tracking_plane(traj: Trajectory, title: str = "") -> Figure:
-    """The robot's path against the reference in the plane (Figs. 5 and 7)."""
-    assert traj.reference is not None
-    fig, ax = plt.subplots(figsize=(5.0, 4.2))
+def tracking_plane(
+    traj: Trajectory,
+    title: str = "",
+    others: Mapping[str, Trajectory] | None = None,
+    name: str = "robot",
+) -> Figure:
+    """The robot's path against the reference in the plane (Figs. 5 and 7). The reference is
+    drawn dashed and dark on top of the robot's (wider, lighter) path, so it stays visible
+    where the robot tracks it."""
+    if traj.reference is None:
+        raise ValueError("tracking_plane needs a tracking run (a Trajectory with a reference)")
     R, S = traj.reference, traj.state
-    ax.plot(R[:, 0], R[:, 1], color="0.4", lw=1.2, ls="--", label="reference")
-    ax.plot(S[:, 0], S[:, 1], color="C3", lw=1.2, label="robot")
-    ax.plot(S[0, 0], S[0, 1], "o", color="C3", ms=5)
-    step = max(1, len(S) // 25)
+    span = np.ptp(np.vstack([R[:, :2], S[:, :2]]), axis=0)
+    aspect = float(np.clip(span[1] / max(span[0], 1e-9), 0.35, 1.0))
+    fig, ax = plt.subplots(figsize=(HALF_WIDTH, 0.9 + 2.4 * aspect))
+    runs = {name: traj, **(others or {})}
+    for j, (run, tr) in enumerate(runs.items()):
+        col = RUN_COLORS[j % len(RUN_COLORS)]
+        P = tr.state
+        ax.plot(
+            P[:, 0],
+            P[:, 1],
+            color=col,
+            lw=2.2 if j == 0 else 1.2,
+            ls="-" if j == 0 else (0, (3, 1.5)),
+            alpha=0.55 if j == 0 else 0.9,
+            label=run,
+            zorder=2,
+        )
+        ax.plot(P[0, 0], P[0, 1], "o", color=col, ms=4, zorder=3)
+    step = max(1, len(S) // 12)
     ax.quiver(
         S[::step, 0],
         S[::step, 1],
         np.cos(S[::step, 2]),
         np.sin(S[::step, 2]),
         color="C3",
-        scale=30,
-        width=0.004,
+        scale=25,
+        width=0.006,
+        zorder=3,
     )
+    ax.plot(R[:, 0], R[:, 1], color="k", lw=1.0, ls=(0, (4, 2)), label="reference", zorder=4)
     ax.set_aspect("equal", adjustable="datalim")
-    ax.set_xlabel("x [m]")
-    ax.set_ylabel("y [m]")
-    ax.legend(loc="best", fontsize=8)
+    ax.set_xlabel("$x$ [m]")
+    ax.set_ylabel("$y$ [m]")
+    ax.legend(loc="best")
     if title:
         ax.set_title(title)
     return fig
 
 
-def tracking_errors(traj: Trajectory, title: str = "") -> Figure:
-    """Tracking errors and inputs over time (Figs. 6 and 7)."""
-    fig, ax = plt.subplots(2, 1, figsize=(6.0, 3.8), sharex=True)
-    t = traj.t
-    names = ["$x - x_r$", "$y - y_r$", r"$\theta - \theta_r$"]
-    for i in range(traj.error.shape[1]):
-        ax[0].plot(
-            t, traj.error[:, i], label=names[i] if traj.error.shape[1] == 3 else f"$e_{i + 1}$"
-        )
-    ax[0].set_ylabel("tracking error")
-    ax[0].legend(loc="upper right", fontsize=8)
-    ax[1].step(t[:-1], traj.u[:, 0], where="post", label="$v$")
-    ax[1].step(t[:-1], traj.u[:, 1], where="post", label=r"$\omega$")
-    ax[1].set_ylabel("input")
-    ax[1].set_xlabel("time [s]")
-    ax[1].legend(loc="upper right", fontsize=8)
+def tracking_errors(
+    traj: Trajectory,
+    title: str = "",
+    u_min: np.ndarray | None = None,
+    u_max: np.ndarray | None = None,
+) -> Figure:
+    """Tracking errors (position [m], heading [rad]) and inputs (v [m/s], ω [rad/s]) with
+    their bounds over time (Figs. 6 and 7)."""
+    fig, axs = plt.subplots(3, 1, figsize=(HALF_WIDTH, 3.9), sharex=True)
+    ax = list(axs)
+    t, E = traj.t, traj.error
+    if E.shape[1] == 3:
+        ax[0].plot(t, E[:, 0], color="C0", label="$x - x_r$")
+        ax[0].plot(t, E[:, 1], color="C1", label="$y - y_r$")
+        ax[0].set_ylabel("position error [m]")
+        ax[1].plot(t, E[:, 2], color="C2", label=r"$\theta - \theta_r$")
+        ax[1].set_ylabel(r"$\theta - \theta_r$ [rad]")
+    else:
+        ax[0].plot(t, E[:, 0], color="C0")
+        ax[0].set_ylabel("$y$ [m]")
+        ax[1].plot(t, E[:, 1], color="C2")
+        ax[1].set_ylabel(r"$\theta$ [rad]")
+    ax[0].legend(loc="upper right", ncol=2)
+    names = ("$v$ [m/s]", r"$\omega$ [rad/s]")
+    for i, col in enumerate(("C3", "C4")):
+        ax[2].step(t[:-1], traj.u[:, i], where="post", color=col, label=names[i])
+        lo = None if u_min is None else float(np.asarray(u_min)[i])
+        hi = None if u_max is None else float(np.asarray(u_max)[i])
+        for b in (lo, hi):
+            if b is not None:
+                ax[2].axhline(b, color=col, ls=(0, (4, 2)), lw=0.8, alpha=0.7)
+    ax[2].set_ylabel("input (- - bounds)")
+    ax[2].legend(loc="lower right", ncol=2)
+    ax[2].set_xlabel("time [s]")
     if title:
         ax[0].set_title(title)
     fig.align_ylabels(ax)
     return fig
 
 
-def comparison(ic: Trajectory, mpc: Trajectory, e_ic: np.ndarray, e_mpc: np.ndarray) -> Figure:
-    """IC and MPC on the same straight-line task: path, errors and turn rate."""
-    fig, ax = plt.subplots(1, 3, figsize=(10.0, 3.0))
-    assert ic.reference is not None
-    ax[0].plot(ic.reference[:, 0], ic.reference[:, 1], color="0.4", ls="--", label="reference")
-    ax[0].plot(ic.state[:, 0], ic.state[:, 1], color="C0", label="improved IC")
-    ax[0].plot(mpc.state[:, 0], mpc.state[:, 1], color="C3", label="MPC1")
-    ax[0].set_xlabel("x [m]")
-    ax[0].set_ylabel("y [m]")
-    ax[0].legend(fontsize=7)
-    ax[1].plot(ic.t, e_ic[:, 0], color="C0", label="IC lateral")
-    ax[1].plot(mpc.t, e_mpc[:, 0], color="C3", label="MPC lateral")
-    ax[1].plot(ic.t, e_ic[:, 1], color="C0", ls=":", label="IC heading")
-    ax[1].plot(mpc.t, e_mpc[:, 1], color="C3", ls=":", label="MPC heading")
-    ax[1].set_xlabel("time [s]")
-    ax[1].legend(fontsize=7)
-    ax[2].step(ic.t[:-1], ic.u[:, 1], where="post", color="C0", label="IC")
-    ax[2].step(mpc.t[:-1], mpc.u[:, 1], where="post", color="C3", label="MPC")
-    ax[2].set_ylabel(r"$\omega$")
-    ax[2].set_xlabel("time [s]")
-    ax[2].legend(fontsize=7)
-    fig.tight_layout()
+def comparison(
+    ic: Trajectory,
+    mpc: Trajectory,
+    e_ic: np.ndarray,
+    e_mpc: np.ndarray,
+    u_max: float | None = None,
+) -> Figure:
+    """IC and MPC on the same straight-line task: path, lateral and heading error, turn rate
+    with its bound."""
+    if ic.reference is None:
+        raise ValueError("comparison needs tracking runs (Trajectories with a reference)")
+    fig, axs = plt.subplots(2, 2, figsize=(FULL_WIDTH, 4.2))
+    a = axs.ravel()
+    a[0].plot(ic.state[:, 0], ic.state[:, 1], color="C0", label="improved IC")
+    a[0].plot(mpc.state[:, 0], mpc.state[:, 1], color="C3", label="MPC1")
+    a[0].plot(
+        ic.reference[:, 0], ic.reference[:, 1], color="k", lw=1.0, ls=(0, (4, 2)), label="reference"
+    )
+    a[0].set_xlabel("$x$ [m]")
+    a[0].set_ylabel("$y$ [m]")
+    a[0].legend()
+    for k, (ylab, col) in enumerate((("lateral error [m]", 0), ("heading error [rad]", 1))):
+        ax = a[1 + k]
+        ax.plot(ic.t, e_ic[:, col], color="C0", label="improved IC")
+        ax.plot(mpc.t, e_mpc[:, col], color="C3", ls=(0, (3, 1.5)), label="MPC1")
+        ax.set_ylabel(ylab)
+        ax.set_xlabel("time [s]")
+        ax.legend()
+    a[3].step(ic.t[:-1], ic.u[:, 1], where="post", color="C0", label="improved IC")
+    a[3].step(mpc.t[:-1], mpc.u[:, 1], where="post", color="C3", ls=(0, (3, 1.5)), label="MPC1")
+    if u_max is not None:
+        _bounds(a[3], -u_max, u_max, r"$\pm u_{max}$")
+    a[3].set_ylabel(r"$\omega$ [rad/s]")
+    a[3].set_xlabel("time [s]")
+    a[3].legend()
     return fig

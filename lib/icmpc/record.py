@@ -1,14 +1,33 @@
 """Rerun recordings of a closed loop and its sets, with a blueprint saved into the file.
 
-``rerun recordings/<section>.rrd`` opens straight into the layout: the robot's pose, trail
-and reference in a 2-D view (tracking sections), the sets and the error path in a
-phase-plane view, and time series of the errors, inputs, c and the solve time per step, on
-the timelines ``step`` and ``time``.
+``rerun recordings/<section>.rrd`` (or ``rerun --web-viewer recordings/<section>.rrd`` on a
+machine without a display) opens straight into the layout: the robot's pose, trail and
+reference in the plane (tracking sections), the sets and the error path in the phase plane,
+the input set and the inputs (MPC), and time series of the errors, inputs (with their
+bounds), c and the solve time per step, on the timelines ``step`` and ``time``.
+
+Conventions of the views (rerun-sdk 0.41):
+
+- Rerun's 2-D views are y-down (image convention) and ignore view coordinates, so the 2-D
+  spaces ``/world``, ``/phase`` and ``/input_plane`` carry a static ``Transform3D`` with
+  scale (1, -1, 1): the data are logged in their own units and show y-up, as in the PDF
+  figures. Each of these views has a frame with labelled ticks and the axis names with units.
+- Series are named with their units (``e1 = y [m]``, ``v [m/s]``, ``ω [rad/s]``) and drawn in
+  distinct colours (matplotlib's tab10, as the figures).
+- Markers are sized to the data (a fraction of the visible range), set names sit at distinct
+  points of each set's boundary.
+- The recording is named (``icmpc <section>: <title>``) and carries the section's parameters
+  as a recording property.
 """
 
 from __future__ import annotations
 
+import json
+import math
+from collections.abc import Mapping, Sequence
+from dataclasses import dataclass
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 import rerun as rr
@@ -17,90 +36,605 @@ import rerun.blueprint as rrb
 from .polytope import Polytope
 from .simulate import Trajectory
 
-__all__ = ["record"]
+__all__ = ["APPLICATION_ID", "record", "record_comparison"]
 
-_SET_COLORS = {
-    "X": (128, 128, 128),
-    "C_N": (31, 119, 180),
-    "C_max": (148, 103, 189),
-    "Omega": (44, 160, 44),
-}
+APPLICATION_ID = "icmpc"
+
+# matplotlib's tab10: the same colours as the figures
+BLUE, ORANGE, GREEN, RED, PURPLE, BROWN, GRAY = (
+    (31, 119, 180),
+    (255, 127, 14),
+    (44, 160, 44),
+    (214, 39, 40),
+    (148, 103, 189),
+    (140, 86, 75),
+    (127, 127, 127),
+)
+ERROR_COLORS = (BLUE, ORANGE, GREEN)
+SET_COLORS = {"X": GRAY, "C_N": BLUE, "C_max": PURPLE, "Omega": GREEN, "U": PURPLE}
+SET_LABELS = {"X": "X", "C_N": "C_N", "C_max": "C_max", "Omega": "Ω_max", "U": "U"}
+# where on its boundary each set's name goes (the ray from the origin at this angle)
+SET_LABEL_ANGLE = {"X": 45.0, "C_N": 125.0, "C_max": 160.0, "Omega": -60.0, "U": 45.0}
+FRAME_COLOR = (150, 150, 150)
 
 
-def _blueprint(tracking: bool, has_c: bool) -> rrb.Blueprint:
-    series = [
-        rrb.TimeSeriesView(origin="/series/error", name="errors"),
-        rrb.TimeSeriesView(origin="/series/input", name="inputs"),
-    ]
-    if has_c:
-        series.append(rrb.TimeSeriesView(origin="/series/c", name="interpolation coefficient c"))
-    series.append(
-        rrb.TimeSeriesView(origin="/series/solve_time_us", name="solve time per step [us]")
+@dataclass(frozen=True)
+class Series:
+    """One time series: entity name (under ``/series/<group>/``), legend name with unit,
+    colour."""
+
+    key: str
+    label: str
+    color: tuple[int, int, int]
+
+
+def error_series(n_states: int) -> tuple[Series, ...]:
+    """The error states with units: (y, θ) for the seed's line error, the world-frame pose
+    error (2.3) for three states."""
+    labels: tuple[str, ...]
+    if n_states == 2:
+        labels = ("e1 = y [m]", "e2 = θ [rad]")
+    elif n_states == 3:
+        labels = ("e1 = x − x_r [m]", "e2 = y − y_r [m]", "e3 = θ − θ_r [rad]")
+    else:
+        labels = tuple(f"e{i + 1}" for i in range(n_states))
+    return tuple(
+        Series(f"e{i + 1}", lab, ERROR_COLORS[i % len(ERROR_COLORS)])
+        for i, lab in enumerate(labels)
     )
-    views: list[rrb.View | rrb.Container] = []
-    if tracking:
-        views.append(rrb.Spatial2DView(origin="/world", name="robot and reference"))
-    views.append(rrb.Spatial2DView(origin="/phase", name="phase plane"))
-    return rrb.Blueprint(
-        rrb.Horizontal(rrb.Vertical(*views), rrb.Vertical(*series), column_shares=[3, 2]),
-        collapse_panels=False,
+
+
+def input_series(n_inputs: int) -> tuple[Series, ...]:
+    """The inputs with units: u = ω for the seed's one-input model, (v, ω) for the unicycle."""
+    if n_inputs == 1:
+        return (Series("u", "u = ω [rad/s]", RED),)
+    if n_inputs == 2:
+        return (Series("v", "v [m/s]", RED), Series("omega", "ω [rad/s]", PURPLE))
+    return tuple(Series(f"u{i + 1}", f"u{i + 1}", RED) for i in range(n_inputs))
+
+
+def _lighter(c: tuple[int, int, int], f: float = 0.55) -> tuple[int, int, int]:
+    r, g, b = c
+    return (int(r + (255 - r) * f), int(g + (255 - g) * f), int(b + (255 - b) * f))
+
+
+def _nice_step(span: float, n: int = 5) -> float:
+    """A 1-2-5 tick step giving about ``n`` ticks over ``span``."""
+    if not math.isfinite(span) or span <= 0:
+        return 1.0
+    raw = span / n
+    mag = 10.0 ** math.floor(math.log10(raw))
+    for m in (1.0, 2.0, 2.5, 5.0, 10.0):
+        if raw <= m * mag:
+            return m * mag
+    return 10.0 * mag
+
+
+def _tick_text(v: float, step: float) -> str:
+    digits = max(0, -math.floor(math.log10(step) + 1e-9)) if step < 1 else 0
+    if step == 2.5 * 10 ** math.floor(math.log10(step)) and step < 10:
+        digits += 1
+    s = f"{v:.{digits}f}"
+    return "0" if float(s) == 0 else s.replace("-", "−")
+
+
+@dataclass(frozen=True)
+class Bounds:
+    """A 2-D box [x0, x1] x [y0, y1] in data units."""
+
+    x0: float
+    x1: float
+    y0: float
+    y1: float
+
+    @staticmethod
+    def of(points: Sequence[np.ndarray], pad: float = 0.08) -> Bounds:
+        P = np.vstack([np.asarray(p, dtype=float).reshape(-1, 2) for p in points])
+        P = P[np.all(np.isfinite(P), axis=1)]
+        lo, hi = P.min(axis=0), P.max(axis=0)
+        span = np.maximum(hi - lo, 1e-3 * max(1.0, float(np.max(np.abs(P)))))
+        lo, hi = lo - pad * span, hi + pad * span
+        return Bounds(float(lo[0]), float(hi[0]), float(lo[1]), float(hi[1]))
+
+    @property
+    def span(self) -> float:
+        return max(self.x1 - self.x0, self.y1 - self.y0)
+
+    def visual(self) -> rrb.VisualBounds2D:
+        """The blueprint's bounds in the flipped (screen, y-down) coordinates of the view,
+        with room for the tick labels and axis names left of and below the frame."""
+        m = 0.12 * self.span
+        return rrb.VisualBounds2D(
+            x_range=[self.x0 - 1.3 * m, self.x1 + 0.4 * m],
+            y_range=[-self.y1 - 0.9 * m, -self.y0 + 1.6 * m],
+        )
+
+
+#: the views get the room: blueprint and selection panels collapsed (one click opens them),
+#: the time panel as its compact bar (play, scrub)
+_PANELS = (
+    rrb.BlueprintPanel(state="collapsed"),
+    rrb.SelectionPanel(state="collapsed"),
+    rrb.TimePanel(state="collapsed"),
+)
+
+
+def _flip(rec: rr.RecordingStream, space: str) -> None:
+    """Show the 2-D space y-up: Rerun's 2-D views are y-down and ignore view coordinates."""
+    rec.log(space, rr.Transform3D(scale=[1.0, -1.0, 1.0]), static=True)
+
+
+def _frame(rec: rr.RecordingStream, space: str, b: Bounds, xlabel: str, ylabel: str) -> None:
+    """A plot frame with labelled ticks and the axis names (with units) for a 2-D view."""
+    s = b.span
+    tick = 0.015 * s
+    corners = np.array([[b.x0, b.y0], [b.x1, b.y0], [b.x1, b.y1], [b.x0, b.y1], [b.x0, b.y0]])
+    strips: list[np.ndarray] = [corners]
+    pos: list[list[float]] = []
+    text: list[str] = []
+    for lo, hi, axis in ((b.x0, b.x1, 0), (b.y0, b.y1, 1)):
+        step = _nice_step(hi - lo)
+        for v in np.arange(math.ceil(lo / step) * step, hi + 1e-9 * step, step):
+            if axis == 0:
+                strips.append(np.array([[v, b.y0], [v, b.y0 + tick]]))
+                pos.append([float(v), b.y0 - 0.035 * s])
+            else:
+                strips.append(np.array([[b.x0, v], [b.x0 + tick, v]]))
+                pos.append([b.x0 - 0.06 * s, float(v)])
+            text.append(_tick_text(float(v), step))
+    rec.log(
+        f"{space}/axes/frame",
+        rr.LineStrips2D(strips, colors=[FRAME_COLOR], radii=rr.Radius.ui_points(0.5)),
+        static=True,
+    )
+    rec.log(
+        f"{space}/axes/ticks",
+        rr.Points2D(pos, radii=[0.0], colors=[FRAME_COLOR], labels=text, show_labels=True),
+        static=True,
+    )
+    rec.log(
+        f"{space}/axes/names",
+        rr.Points2D(
+            [[0.5 * (b.x0 + b.x1), b.y0 - 0.09 * s], [b.x0 - 0.02 * s, b.y1 + 0.07 * s]],
+            radii=[0.0],
+            colors=[(60, 60, 60)],
+            labels=[xlabel, ylabel],
+            show_labels=True,
+        ),
+        static=True,
+    )
+    # the axes through the origin, when it is in view
+    zero = []
+    if b.x0 < 0 < b.x1:
+        zero.append(np.array([[0.0, b.y0], [0.0, b.y1]]))
+    if b.y0 < 0 < b.y1:
+        zero.append(np.array([[b.x0, 0.0], [b.x1, 0.0]]))
+    if zero:
+        rec.log(
+            f"{space}/axes/zero",
+            rr.LineStrips2D(zero, colors=[(215, 215, 215)], radii=rr.Radius.ui_points(0.5)),
+            static=True,
+        )
+
+
+def _label_point(P: Polytope, angle_deg: float) -> np.ndarray:
+    """The point of P's boundary on the ray from the origin at ``angle_deg`` (or P's vertex
+    furthest along it, when the origin is not inside P)."""
+    d = np.array([math.cos(math.radians(angle_deg)), math.sin(math.radians(angle_deg))])
+    try:
+        g = float(P.gauge(d))
+        if g > 0 and math.isfinite(g):
+            return d / g
+    except Exception:  # the origin is not interior: fall back to a vertex
+        pass
+    V = P.vertices
+    return np.asarray(V[int(np.argmax(V @ d))], dtype=float)
+
+
+def _log_sets(
+    rec: rr.RecordingStream,
+    space: str,
+    sets: Mapping[str, Polytope],
+    notes: Mapping[str, str] | None = None,
+) -> None:
+    """Each set as a closed outline ``<space>/sets/<name>`` and its name at a distinct point of
+    its boundary (``<space>/set_labels/<name>``)."""
+    for name, P in sets.items():
+        V = P.vertices
+        color = SET_COLORS.get(name, (0, 0, 0))
+        rec.log(
+            f"{space}/sets/{name}",
+            rr.LineStrips2D(
+                [np.vstack([V, V[:1]])], colors=[color], radii=rr.Radius.ui_points(1.0)
+            ),
+            static=True,
+        )
+        label = SET_LABELS.get(name, name)
+        if notes and name in notes:
+            label = f"{label} ({notes[name]})"
+        rec.log(
+            f"{space}/set_labels/{name}",
+            rr.Points2D(
+                [_label_point(P, SET_LABEL_ANGLE.get(name, 30.0))],
+                radii=rr.Radius.ui_points(2.5),
+                colors=[color],
+                labels=[label],
+                show_labels=True,
+            ),
+            static=True,
+        )
+
+
+def _series_style(rec: rr.RecordingStream, path: str, s: Series, width: float = 1.5) -> None:
+    rec.log(path, rr.SeriesLines(names=[s.label], colors=[s.color], widths=[width]), static=True)
+
+
+def _bound_lines(
+    rec: rr.RecordingStream,
+    group: str,
+    series: Sequence[Series],
+    lo: np.ndarray | None,
+    hi: np.ndarray | None,
+    t_end: float,
+    steps: int,
+) -> None:
+    """Constant lines at each input's bounds: one entity ``series/<group>/<key>_bounds`` with
+    two columns (min, max), logged at the first and last step on both timelines. An input
+    with a non-finite bound (not a decision variable, e.g. the fixed speed of the IC) gets
+    none."""
+    if lo is None or hi is None:
+        return
+    for i, s in enumerate(series):
+        b = (float(lo[i]), float(hi[i]))
+        if not all(math.isfinite(v) for v in b):
+            continue
+        path = f"series/{group}/{s.key}_bounds"
+        sym = s.label.split(" [")[0].split(" = ")[-1]
+        unit = s.label.split("[")[-1].rstrip("]") if "[" in s.label else ""
+        names = [
+            f"{sym}_{side} = {v:g} {unit}".rstrip()
+            for side, v in zip(("min", "max"), b, strict=True)
+        ]
+        rec.log(
+            path,
+            rr.SeriesLines(names=names, colors=[_lighter(s.color)] * 2, widths=[1.0, 1.0]),
+            static=True,
+        )
+        for k, t in ((0, 0.0), (max(steps - 1, 0), t_end)):
+            rec.set_time("step", sequence=k)
+            rec.set_time("time", duration=t)
+            rec.log(path, rr.Scalars(list(b)))
+
+
+def _properties(rec: rr.RecordingStream, name: str, title: str, params: Mapping[str, Any]) -> None:
+    rec.send_recording_name(f"icmpc {name}: {title}" if title else f"icmpc {name}")
+    if params:
+        values: dict[str, Any] = {k: json.dumps(_jsonable(v)) for k, v in sorted(params.items())}
+        rec.send_property("params", rr.AnyValues(**values))
+
+
+def _jsonable(v: Any) -> Any:
+    if isinstance(v, np.ndarray):
+        return v.tolist()
+    if isinstance(v, Mapping):
+        return {str(k): _jsonable(x) for k, x in v.items()}
+    if isinstance(v, list | tuple):
+        return [_jsonable(x) for x in v]
+    if isinstance(v, np.generic):
+        return v.item()
+    return v
+
+
+def _about(rec: rr.RecordingStream, text: str) -> None:
+    rec.log("about", rr.TextDocument(text, media_type=rr.MediaType.MARKDOWN), static=True)
+
+
+def _time_series_view(
+    origin: str, name: str, y_range: tuple[float, float] | None = None
+) -> rrb.TimeSeriesView:
+    axis = rrb.ScalarAxis(range=y_range) if y_range is not None else None
+    return rrb.TimeSeriesView(
+        origin=origin, name=name, axis_y=axis, plot_legend=rrb.PlotLegend(rrb.Corner2D.RightBottom)
+    )
+
+
+def _plane_view(space: str, name: str, b: Bounds) -> rrb.Spatial2DView:
+    # origin "/": the space's own flip transform applies (a view's origin is its frame)
+    return rrb.Spatial2DView(
+        origin="/", contents=[f"/{space}/**"], name=name, visual_bounds=b.visual()
     )
 
 
 def record(
-    path: Path, name: str, traj: Trajectory, sets: dict[str, Polytope] | None = None
+    path: Path,
+    name: str,
+    traj: Trajectory,
+    sets: dict[str, Polytope] | None = None,
+    *,
+    title: str = "",
+    params: Mapping[str, Any] | None = None,
+    input_bounds: tuple[np.ndarray, np.ndarray] | None = None,
+    input_set: Polytope | None = None,
+    context_sets: dict[str, Polytope] | None = None,
+    context_note: str = "",
+    extra_series: Mapping[str, tuple[Series, np.ndarray]] | None = None,
+    about: str = "",
 ) -> Path:
-    """Write ``path`` (.rrd) for the run ``traj`` of section ``name``."""
+    """Write ``path`` (.rrd) for the run ``traj`` of section ``name``.
+
+    Parameters
+    ----------
+    path, name, traj
+        The file, the section and its closed loop.
+    sets
+        Sets of the error plane drawn in the phase plane (and framing it): X, C_N, Omega.
+    title, params
+        The recording's name (``icmpc <name>: <title>``) and its parameters (a property).
+    input_bounds
+        (lower, upper) of each input: constant lines in the inputs view.
+    input_set
+        The input set U of a two-input controller: an input-plane view (v, ω) with the
+        applied inputs.
+    context_sets, context_note
+        Sets drawn in the phase plane for orientation only (not constraints of this
+        controller, e.g. the box X beside an MPC without state bounds), with a note.
+    extra_series
+        More per-step series: entity key -> (legend, values per step), one view each.
+    about
+        Markdown shown in an "about" view (what the views show).
+    """
     path.parent.mkdir(parents=True, exist_ok=True)
     tracking = traj.reference is not None
-    rec = rr.RecordingStream("icmpc", recording_id=f"icmpc-{name}", send_properties=False)
-    rec.save(path, default_blueprint=_blueprint(tracking, traj.c is not None))
-    for sname, P in (sets or {}).items():
-        V = P.vertices
+    E = traj.error
+    errs = error_series(E.shape[1])
+    ins = input_series(traj.u.shape[1])
+    sets = dict(sets or {})
+    context_sets = dict(context_sets or {})
+    extra = dict(extra_series or {})
+
+    phase_pts = [E[:, :2], *[P.vertices for P in sets.values()]]
+    pb = Bounds.of(phase_pts)
+    planes: list[rrb.View | rrb.Container] = [
+        _plane_view("phase", f"phase plane: {errs[0].label} against {errs[1].label}", pb)
+    ]
+    ib = None
+    if input_set is not None and traj.u.shape[1] == 2:
+        ib = Bounds.of([traj.u, input_set.vertices])
+        planes.append(_plane_view("input_plane", "input plane: ω against v, the set U", ib))
+    left: rrb.View | rrb.Container
+    if tracking:
+        assert traj.reference is not None
+        wb = Bounds.of([traj.state[:, :2], traj.reference[:, :2]])
+        left = rrb.Vertical(
+            _plane_view("world", "robot (red) and reference (grey), y up", wb),
+            rrb.Horizontal(*planes),
+            row_shares=[1, 1],
+        )
+    else:
+        left = rrb.Vertical(*planes)
+    series: list[rrb.View | rrb.Container] = [
+        _time_series_view("/series/error", "errors e [m, rad]"),
+        _time_series_view("/series/input", "inputs " + ", ".join(s.label for s in ins)),
+    ]
+    if traj.c is not None:
+        series.append(_time_series_view("/series/c", "interpolation coefficient c", (-0.05, 1.05)))
+    for key, (s, _) in extra.items():
+        series.append(_time_series_view(f"/series/{key}", s.label))
+    solve = _time_series_view("/series/solve_time_us", "solve time per step [µs]")
+    if about:
+        series.append(
+            rrb.Tabs(rrb.TextDocumentView(origin="/about", name="about"), solve, active_tab=0)
+        )
+    else:
+        series.append(solve)
+    blueprint = rrb.Blueprint(
+        rrb.Horizontal(left, rrb.Vertical(*series), column_shares=[3, 2]),
+        *_PANELS,
+    )
+    rec = rr.RecordingStream(APPLICATION_ID, recording_id=f"icmpc-{name}", send_properties=False)
+    rec.save(path, default_blueprint=blueprint)
+    _properties(rec, name, title, params or {})
+    if about:
+        _about(rec, about)
+
+    # static: spaces, frames, sets, styles
+    _flip(rec, "phase")
+    _frame(rec, "phase", pb, errs[0].label, errs[1].label)
+    _log_sets(rec, "phase", sets)
+    if context_sets:
+        _log_sets(rec, "phase", context_sets, {k: context_note for k in context_sets})
+    if tracking:
+        assert traj.reference is not None
+        _flip(rec, "world")
+        _frame(rec, "world", wb, "x [m]", "y [m]")
         rec.log(
-            f"phase/sets/{sname}",
+            "world/reference",
             rr.LineStrips2D(
-                [np.vstack([V, V[:1]])], colors=[_SET_COLORS.get(sname, (0, 0, 0))], labels=[sname]
+                [traj.reference[:, :2]],
+                colors=[(70, 70, 70)],
+                radii=rr.Radius.ui_points(0.6),
+                draw_order=30.0,
             ),
             static=True,
         )
-    if tracking:
-        assert traj.reference is not None
-        rec.log(
-            "world/reference",
-            rr.LineStrips2D([traj.reference[:, :2]], colors=[(120, 120, 120)]),
-            static=True,
-        )
-    E = traj.error
-    n_in = traj.u.shape[1]
+    if ib is not None and input_set is not None:
+        _flip(rec, "input_plane")
+        _frame(rec, "input_plane", ib, ins[0].label, ins[1].label)
+        _log_sets(rec, "input_plane", {"U": input_set})
+    for s in errs:
+        _series_style(rec, f"series/error/{s.key}", s)
+    for s in ins:
+        _series_style(rec, f"series/input/{s.key}", s)
+    if traj.c is not None:
+        _series_style(rec, "series/c", Series("c", "c", GREEN))
+    for key, (s, _) in extra.items():
+        _series_style(rec, f"series/{key}", s)
+    _series_style(rec, "series/solve_time_us", Series("solve_time_us", "solve time [µs]", BROWN))
+    if input_bounds is not None:
+        lo, hi = (np.asarray(b, dtype=float).reshape(-1) for b in input_bounds)
+        _bound_lines(rec, "input", ins, lo, hi, float(traj.t[max(traj.steps - 1, 0)]), traj.steps)
+
+    r_phase = 0.012 * pb.span
+    r_world = 0.012 * wb.span if tracking else 0.0
     for k in range(len(traj.t)):
         rec.set_time("step", sequence=k)
         rec.set_time("time", duration=float(traj.t[k]))
-        rec.log("phase/error", rr.Points2D([E[k, :2]], colors=[(214, 39, 40)], radii=[0.06]))
-        rec.log("phase/path", rr.LineStrips2D([E[: k + 1, :2]], colors=[(214, 39, 40)]))
-        for i in range(E.shape[1]):
-            rec.log(f"series/error/e{i + 1}", rr.Scalars([float(E[k, i])]))
+        rec.log("phase/error", rr.Points2D([E[k, :2]], colors=[RED], radii=[r_phase]))
+        rec.log(
+            "phase/path",
+            rr.LineStrips2D([E[: k + 1, :2]], colors=[RED], radii=rr.Radius.ui_points(1.0)),
+        )
+        for i, s in enumerate(errs):
+            rec.log(f"series/error/{s.key}", rr.Scalars([float(E[k, i])]))
         if tracking:
+            assert traj.reference is not None
             S = traj.state
-            rec.log("world/robot", rr.Points2D([S[k, :2]], colors=[(214, 39, 40)], radii=[0.08]))
+            rec.log("world/robot", rr.Points2D([S[k, :2]], colors=[RED], radii=[r_world]))
             rec.log(
                 "world/heading",
                 rr.Arrows2D(
-                    origins=[S[k, :2]], vectors=[0.4 * np.array([np.cos(S[k, 2]), np.sin(S[k, 2])])]
+                    origins=[S[k, :2]],
+                    vectors=[0.06 * wb.span * np.array([np.cos(S[k, 2]), np.sin(S[k, 2])])],
+                    colors=[RED],
+                    radii=rr.Radius.ui_points(1.0),
                 ),
             )
-            rec.log("world/trail", rr.LineStrips2D([S[: k + 1, :2]], colors=[(214, 39, 40)]))
-            assert traj.reference is not None
+            rec.log(
+                "world/trail",
+                rr.LineStrips2D(
+                    [S[: k + 1, :2]], colors=[RED], radii=rr.Radius.ui_points(1.6), draw_order=20.0
+                ),
+            )
             rec.log(
                 "world/target",
-                rr.Points2D([traj.reference[k, :2]], colors=[(60, 60, 60)], radii=[0.06]),
+                rr.Points2D([traj.reference[k, :2]], colors=[(60, 60, 60)], radii=[0.7 * r_world]),
             )
         if k < traj.steps:
-            for i in range(n_in):
-                rec.log(f"series/input/u{i + 1}", rr.Scalars([float(traj.u[k, i])]))
+            for i, s in enumerate(ins):
+                rec.log(f"series/input/{s.key}", rr.Scalars([float(traj.u[k, i])]))
+            if ib is not None:
+                rec.log(
+                    "input_plane/u",
+                    rr.Points2D([traj.u[k]], colors=[RED], radii=[0.012 * ib.span]),
+                )
+                rec.log(
+                    "input_plane/path",
+                    rr.LineStrips2D(
+                        [traj.u[: k + 1]], colors=[_lighter(RED)], radii=rr.Radius.ui_points(0.7)
+                    ),
+                )
             if traj.c is not None:
                 rec.log("series/c", rr.Scalars([float(traj.c[k])]))
+            for key, (_, vals) in extra.items():
+                rec.log(f"series/{key}", rr.Scalars([float(vals[k])]))
             rec.log("series/solve_time_us", rr.Scalars([float(traj.solve_time[k] * 1e6)]))
+    rec.flush()
+    rec.disconnect()
+    return path
+
+
+def record_comparison(
+    path: Path,
+    runs: Mapping[str, Trajectory],
+    errors: Mapping[str, np.ndarray],
+    sets: dict[str, Polytope] | None = None,
+    *,
+    labels: Mapping[str, str] | None = None,
+    params: Mapping[str, Any] | None = None,
+    omega_max: float | None = None,
+    about: str = "",
+) -> Path:
+    """Write ``path`` (.rrd) with several closed loops of the same task side by side: their
+    paths against the reference, their (lateral, heading) errors in the phase plane with the
+    sets, and time series of the errors, ω and the solve time per run."""
+    path.parent.mkdir(parents=True, exist_ok=True)
+    labels = dict(labels or {k: k for k in runs})
+    colors = dict(zip(runs, (BLUE, RED, GREEN, PURPLE), strict=False))
+    first = next(iter(runs.values()))
+    if first.reference is None:
+        raise ValueError("record_comparison needs tracking runs (with a reference)")
+    sets = dict(sets or {})
+    wb = Bounds.of([first.reference[:, :2], *[r.state[:, :2] for r in runs.values()]])
+    pb = Bounds.of([*[e[:, :2] for e in errors.values()], *[P.vertices for P in sets.values()]])
+    blueprint = rrb.Blueprint(
+        rrb.Horizontal(
+            rrb.Vertical(
+                _plane_view("world", "paths against the reference (y up)", wb),
+                _plane_view("phase", "phase plane: lateral against heading error", pb),
+                *([rrb.TextDocumentView(origin="/about", name="about")] if about else []),
+                row_shares=[3, 3, 1] if about else [3, 3],
+            ),
+            rrb.Vertical(
+                _time_series_view("/series/lateral", "lateral error [m]"),
+                _time_series_view("/series/heading", "heading error [rad]"),
+                _time_series_view("/series/omega", "turn rate ω [rad/s]"),
+                _time_series_view("/series/solve_time_us", "solve time per step [µs]"),
+            ),
+            column_shares=[3, 2],
+        ),
+        *_PANELS,
+    )
+    rec = rr.RecordingStream(APPLICATION_ID, recording_id="icmpc-comparison", send_properties=False)
+    rec.save(path, default_blueprint=blueprint)
+    _properties(rec, "comparison", " against ".join(labels.values()), params or {})
+    if about:
+        _about(rec, about)
+    _flip(rec, "world")
+    _flip(rec, "phase")
+    _frame(rec, "world", wb, "x [m]", "y [m]")
+    _frame(rec, "phase", pb, "lateral error [m]", "heading error [rad]")
+    _log_sets(rec, "phase", sets)
+    rec.log(
+        "world/reference",
+        rr.LineStrips2D(
+            [first.reference[:, :2]],
+            colors=[(90, 90, 90)],
+            radii=rr.Radius.ui_points(1.0),
+        ),
+        static=True,
+    )
+    for key, lab in labels.items():
+        c = colors[key]
+        for grp, unit in (("lateral", "m"), ("heading", "rad"), ("omega", "rad/s")):
+            _series_style(rec, f"series/{grp}/{key}", Series(key, f"{lab} [{unit}]", c))
+        _series_style(rec, f"series/solve_time_us/{key}", Series(key, f"{lab} [µs]", c))
+    if omega_max is not None:
+        steps = max(r.steps for r in runs.values())
+        t_end = float(first.t[max(steps - 1, 0)])
+        _bound_lines(
+            rec,
+            "omega",
+            [Series("omega", "ω [rad/s]", GRAY)],
+            np.array([-omega_max]),
+            np.array([omega_max]),
+            t_end,
+            steps,
+        )
+    r_world, r_phase = 0.012 * wb.span, 0.012 * pb.span
+    for key, tr in runs.items():
+        c, e = colors[key], errors[key]
+        for k in range(len(tr.t)):
+            rec.set_time("step", sequence=k)
+            rec.set_time("time", duration=float(tr.t[k]))
+            S = tr.state
+            rec.log(
+                f"world/{key}/robot",
+                rr.Points2D([S[k, :2]], colors=[c], radii=[r_world]),
+            )
+            rec.log(
+                f"world/{key}/trail",
+                rr.LineStrips2D([S[: k + 1, :2]], colors=[c], radii=rr.Radius.ui_points(1.0)),
+            )
+            rec.log(f"phase/{key}/error", rr.Points2D([e[k, :2]], colors=[c], radii=[r_phase]))
+            rec.log(
+                f"phase/{key}/path",
+                rr.LineStrips2D([e[: k + 1, :2]], colors=[c], radii=rr.Radius.ui_points(1.0)),
+            )
+            rec.log(f"series/lateral/{key}", rr.Scalars([float(e[k, 0])]))
+            rec.log(f"series/heading/{key}", rr.Scalars([float(e[k, 1])]))
+            if k < tr.steps:
+                rec.log(f"series/omega/{key}", rr.Scalars([float(tr.u[k, 1])]))
+                rec.log(f"series/solve_time_us/{key}", rr.Scalars([float(tr.solve_time[k] * 1e6)]))
     rec.flush()
     rec.disconnect()
     return path

@@ -9,7 +9,7 @@ import numpy as np
 
 from .. import figures
 from ..control import MPC
-from ..metrics import timing, tracking_cost
+from ..metrics import settling_time, timing, tracking_cost
 from ..polytope import Polytope
 from ..record import record
 from ..references import make_reference
@@ -90,6 +90,7 @@ def run_mpc(
         "steps": traj.steps,
         "tracking_cost": tracking_cost(traj.error[:-1], du, q["Q"], q["R"]),
         **error_norms(traj),
+        "settling_time": settling_time(traj.t, traj.error[:, :2]),
         "input_margin": float(np.min(gu - traj.u @ Fu.T)),
         "frozen_steps": int(np.sum(traj.frozen)) if traj.frozen is not None else 0,
         "mean_cost_per_step": float(np.mean(traj.cost)) if traj.cost is not None else 0.0,
@@ -97,8 +98,37 @@ def run_mpc(
     files.append(write_json(res_dir / "metrics.json", metrics))
     files.append(write_json(res_dir / "timing.json", timing(traj), rounded=False))
     files += figures.save(
-        figures.tracking_errors(traj, title=title), fig_dir, "errors_input", notebook
+        figures.tracking_errors(traj, title=title, u_min=q["u_min"], u_max=q["u_max"]),
+        fig_dir,
+        "errors_input",
+        notebook,
     )
     files += figures.save(figures.tracking_plane(traj, title=title), fig_dir, "plane", notebook)
-    files.append(record(rrd, name, traj))
+    # this MPC has no state or terminal sets; the shared box X = {|e_i| <= x_max} is drawn in
+    # the phase plane for orientation only, and said so
+    x_max = params.get("x_max")
+    context = {}
+    if isinstance(x_max, int | float) and not isinstance(x_max, bool) and x_max > 0:
+        context["X"] = Polytope.from_box([-x_max, -x_max], [x_max, x_max])
+    about = (
+        f"**{title}**, horizon {q['horizon']}, {traj.steps} steps of {q['dt']:g} s, reference "
+        f"{q['reference']}. Plane (y up): the robot (red) against the reference (grey). Phase "
+        "plane: the position error; this MPC has no state or terminal sets (the box X of "
+        "params.yaml `shared` is drawn for orientation only). Input plane: the input set U "
+        "and the applied (v, ω). Series: errors, inputs with their bounds, solve time."
+    )
+    files.append(
+        record(
+            rrd,
+            name,
+            traj,
+            title=title,
+            params=params,
+            input_bounds=(q["u_min"], q["u_max"]),
+            input_set=U,
+            context_sets=context,
+            context_note="not imposed by this MPC",
+            about=about,
+        )
+    )
     return SectionResult(name, params, traj, {}, metrics, files)

@@ -20,6 +20,7 @@ from ..control import MPC, ImprovedInterpolationControl, design_ic
 from ..errors import InfeasibleError
 from ..models import line_error, seed_constraints, straight_line_error_model
 from ..polytope import Polytope
+from ..record import record_comparison
 from ..references import StraightLine
 from ..simulate import Trajectory, simulate_tracking
 from .common import (
@@ -133,15 +134,32 @@ def run(params: dict[str, Any], out_dir: str | Path = ".") -> SectionResult:
         .volume
     )
     metrics["grid"] = q["grid"]
-    res_dir, fig_dir, _ = section_paths(out_dir, NAME)
+    res_dir, fig_dir, rrd = section_paths(out_dir, NAME)
     files = [write_json(res_dir / "metrics.json", metrics)]
     cols = {"step": np.arange(q["steps"] + 1), "t": runs["ic"].t}
     for key in runs:
         cols[f"e1_{key}"], cols[f"e2_{key}"] = errs[key][:, 0], errs[key][:, 1]
         cols[f"omega_{key}"] = pad_last(runs[key].u[:, 1])
     files.append(write_trajectory_csv(res_dir / "trajectory.csv", cols))
-    fig = figures.comparison(runs["ic"], runs["mpc"], errs["ic"], errs["mpc"])
+    fig = figures.comparison(runs["ic"], runs["mpc"], errs["ic"], errs["mpc"], u_max=q["u_max"])
     files += figures.save(fig, fig_dir, "ic_vs_mpc", NOTEBOOK)
+    files.append(
+        record_comparison(
+            rrd,
+            runs,
+            errs,
+            {"C_N": d.C_N, "Omega": d.Omega},
+            labels={"ic": f"improved IC (N = {q['N']})", "mpc": f"MPC1 (horizon {q['horizon']})"},
+            params=params,
+            omega_max=q["u_max"],
+            about=(
+                "**IC against MPC on the same task**: both track the x axis from the same "
+                f"start pose {q['pose0'].tolist()} with the same weights. Plane (y up): the two "
+                "paths and the reference. Phase plane: (lateral, heading) error of both with "
+                "the IC's C_N and Ω_max. Series: errors, ω with its bound, solve time."
+            ),
+        )
+    )
     return SectionResult(
         NAME, params, runs["ic"], {"C_N": d.C_N}, metrics, files, extra={"mpc": runs["mpc"]}
     )

@@ -4,13 +4,13 @@ the nonlinear unicycle (Section 1.4.2)."""
 from __future__ import annotations
 
 from pathlib import Path
-from typing import Any
+from typing import Any, Literal
 
 import numpy as np
 
 from .. import figures
 from ..control import ImprovedInterpolationControl, design_ic
-from ..metrics import constraint_margin, timing, tracking_cost
+from ..metrics import constraint_margin, settling_time, timing, tracking_cost
 from ..models import line_error, seed_constraints, straight_line_error_model
 from ..record import record
 from ..references import StraightLine
@@ -51,9 +51,15 @@ def run(params: dict[str, Any], out_dir: str | Path = ".") -> SectionResult:
     A, B = straight_line_error_model(q["v"], q["dt"])
     X, U = seed_constraints(q["x_max"], q["u_max"])
     d = design_ic(A, B, X, U, N=q["N"], Q=q["Q"], R=q["R"])
-    ctrl = ImprovedInterpolationControl.from_design(d, variant=q["variant"])
     ref = StraightLine(speed=q["v"], heading=q["heading"])
-    traj = simulate_tracking(ctrl, ref, q["pose0"], q["steps"], q["dt"])
+    # both variants from the same start: `variant` is the one whose run fills the results
+    # files and the recording; the other is run beside it for the figures and the metrics
+    # prefixed by its name (the seed's Figures 4-5 are "Improved IC with Minkowski")
+    variant: Literal["lifted", "minkowski"] = q["variant"]
+    other: Literal["lifted", "minkowski"] = "minkowski" if variant == "lifted" else "lifted"
+    ctrls = {v: ImprovedInterpolationControl.from_design(d, variant=v) for v in (variant, other)}
+    runs = {v: simulate_tracking(c, ref, q["pose0"], q["steps"], q["dt"]) for v, c in ctrls.items()}
+    ctrl, traj = ctrls[q["variant"]], runs[q["variant"]]
     res_dir, fig_dir, rrd = section_paths(out_dir, NAME)
     files = [write_tracking_csv(res_dir / "trajectory.csv", traj)]
     sets = {"X": X, "U": U, "Omega": d.Omega, "C_N": d.C_N}
@@ -77,6 +83,7 @@ def run(params: dict[str, Any], out_dir: str | Path = ".") -> SectionResult:
         "steps": traj.steps,
         "tracking_cost": tracking_cost(traj.error[:-1], traj.u[:, 1:], q["Q"], q["R"]),
         **error_norms(traj),
+        "settling_time": settling_time(traj.t, traj.error[:, :2]),
         "state_margin": constraint_margin(X, traj.error),
         "input_margin": constraint_margin(U, traj.u[:, 1:]),
         "area_omega": d.Omega.volume,
@@ -86,22 +93,80 @@ def run(params: dict[str, Any], out_dir: str | Path = ".") -> SectionResult:
         "c_initial": float(c[0]),
         "step_c_zero": int(zero[0]) if zero.size else -1,
     }
+    tr_o = runs[other]
+    c_o = tr_o.c if tr_o.c is not None else np.zeros(tr_o.steps)
+    zero_o = np.flatnonzero(c_o == 0.0)
+    metrics.update(
+        {
+            f"{other}_tracking_cost": tracking_cost(tr_o.error[:-1], tr_o.u[:, 1:], q["Q"], q["R"]),
+            f"{other}_final_error": error_norms(tr_o)["final_error"],
+            f"{other}_input_margin": constraint_margin(U, tr_o.u[:, 1:]),
+            f"{other}_c_initial": float(c_o[0]),
+            f"{other}_step_c_zero": int(zero_o[0]) if zero_o.size else -1,
+        }
+    )
     files.append(write_json(res_dir / "metrics.json", metrics))
     files.append(write_json(res_dir / "timing.json", timing(traj), rounded=False))
+    label = {"lifted": "lifted (1.20)-(1.21)", "minkowski": "Minkowski (1.22)"}
+    u_max = q["u_max"]
     files += figures.save(
-        figures.states_and_input(traj, title="Improved IC (Algorithm 2)"),
+        figures.states_and_input(traj, title=f"Improved IC, {label[q['variant']]}", u_max=u_max),
         fig_dir,
         "states_input",
         NOTEBOOK,
     )
     files += figures.save(
-        figures.tracking_plane(traj, title="Robot and reference"), fig_dir, "plane", NOTEBOOK
+        figures.variants({label[v]: runs[v] for v in ("lifted", "minkowski")}, u_max=u_max),
+        fig_dir,
+        "variants",
+        NOTEBOOK,
     )
     files += figures.save(
-        figures.phase_plane({"X": X, "C_N": d.C_N, "Omega": d.Omega}, traj),
+        figures.tracking_plane(
+            traj,
+            title="Robot and reference",
+            others={label[other]: runs[other]},
+            name=label[q["variant"]],
+        ),
+        fig_dir,
+        "plane",
+        NOTEBOOK,
+    )
+    files += figures.save(
+        figures.phase_plane(
+            {"X": X, "C_N": d.C_N, "Omega": d.Omega},
+            others={label[v]: runs[v] for v in ("lifted", "minkowski")},
+            title="Improved IC: error plane",
+        ),
         fig_dir,
         "phase_plane",
         NOTEBOOK,
     )
-    files.append(record(rrd, NAME, traj, {"X": X, "C_N": d.C_N, "Omega": d.Omega}))
-    return SectionResult(NAME, params, traj, {"Omega": d.Omega, "C_N": d.C_N}, metrics, files)
+    about = (
+        f"**Improved IC, {label[q['variant']]}** (the other variant's run is in the report's "
+        f"figures), N = {d.N}, {traj.steps} steps of {q['dt']:g} s, tracking the line at "
+        f"v = {q['v']:g} m/s. Plane (y up): the robot against the line. Phase plane: X, C_N "
+        "and Ω_max with the error path. Series: errors, inputs (v is held at the line's "
+        "speed, ω is the control, bounds ±u_max), c and the solve time."
+    )
+    files.append(
+        record(
+            rrd,
+            NAME,
+            traj,
+            {"X": X, "C_N": d.C_N, "Omega": d.Omega},
+            title=f"Improved IC, {label[q['variant']]}",
+            params=params,
+            input_bounds=(np.array([np.nan, -u_max]), np.array([np.nan, u_max])),
+            about=about,
+        )
+    )
+    return SectionResult(
+        NAME,
+        params,
+        traj,
+        {"Omega": d.Omega, "C_N": d.C_N},
+        metrics,
+        files,
+        extra={"runs": runs},
+    )

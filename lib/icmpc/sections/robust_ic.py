@@ -5,6 +5,8 @@ from __future__ import annotations
 from pathlib import Path
 from typing import Any
 
+import numpy as np
+
 from ..control import InterpolationControl, design_ic
 from ..models import polytopic_error_model, seed_constraints
 from ..simulate import simulate_linear
@@ -44,9 +46,11 @@ def run(params: dict[str, Any], out_dir: str | Path = ".") -> SectionResult:
     X, U = seed_constraints(q["x_max"], q["u_max"])
     d = design_ic(As, Bs, X, U, N=q["N"], Q=q["Q"], R=q["R"])
     ctrl = InterpolationControl.from_design(d)
-    traj = simulate_linear(
-        ctrl, As, Bs, q["x0"], q["steps"], dt=q["dt"], alpha="random", seed=q["seed"]
-    )
+    # the random convex weights of the vertex systems (the same draw as alpha="random"),
+    # drawn here so that the speed sequence v(k) = a1 v_min + a2 v_max can be shown
+    W = np.random.default_rng(q["seed"]).dirichlet(np.ones(len(As)), size=q["steps"])
+    traj = simulate_linear(ctrl, As, Bs, q["x0"], q["steps"], dt=q["dt"], alpha=W)
+    speed = W @ np.array([q["v_min"], q["v_max"]])
     model = {"A": [A.tolist() for A in As], "B": [B.tolist() for B in Bs]}
     return ic_outputs(
         NAME,
@@ -60,4 +64,5 @@ def run(params: dict[str, Any], out_dir: str | Path = ".") -> SectionResult:
         out_dir,
         "Robust IC (Section 1.3)",
         model,
+        speed=speed,
     )
