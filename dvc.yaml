@@ -5,54 +5,44 @@ stages:
     cmd: mkdir -p build/notebooks && papermill notebooks/01_nominal_ic.ipynb build/notebooks/01_nominal_ic.ipynb
     deps: [notebooks/01_nominal_ic.ipynb, lib/icmpc]
     params: [shared, nominal_ic]
-    outs: [figures/nominal_ic, recordings/nominal_ic.rrd, results/nominal_ic/sets.json, results/nominal_ic/timing.json, build/notebooks/01_nominal_ic.ipynb]
+    outs: [results/nominal_ic/trajectory.csv, figures/nominal_ic, recordings/nominal_ic.rrd, results/nominal_ic/sets.json, results/nominal_ic/timing.json, build/notebooks/01_nominal_ic.ipynb]
     metrics: [results/nominal_ic/metrics.json]
-    plots:
-      - results/nominal_ic/trajectory.csv: {x: t, y: e1}
   robust_ic:
     cmd: mkdir -p build/notebooks && papermill notebooks/02_robust_ic.ipynb build/notebooks/02_robust_ic.ipynb
     deps: [notebooks/02_robust_ic.ipynb, lib/icmpc]
     params: [shared, robust_ic]
-    outs: [figures/robust_ic, recordings/robust_ic.rrd, results/robust_ic/sets.json, results/robust_ic/timing.json, build/notebooks/02_robust_ic.ipynb]
+    outs: [results/robust_ic/trajectory.csv, figures/robust_ic, recordings/robust_ic.rrd, results/robust_ic/sets.json, results/robust_ic/timing.json, build/notebooks/02_robust_ic.ipynb]
     metrics: [results/robust_ic/metrics.json]
-    plots:
-      - results/robust_ic/trajectory.csv: {x: t, y: e1}
   improved_ic:
     cmd: mkdir -p build/notebooks && papermill notebooks/03_improved_ic.ipynb build/notebooks/03_improved_ic.ipynb
     deps: [notebooks/03_improved_ic.ipynb, lib/icmpc]
     params: [shared, improved_ic]
-    outs: [figures/improved_ic, recordings/improved_ic.rrd, results/improved_ic/sets.json, results/improved_ic/timing.json, build/notebooks/03_improved_ic.ipynb]
+    outs: [results/improved_ic/trajectory.csv, figures/improved_ic, recordings/improved_ic.rrd, results/improved_ic/sets.json, results/improved_ic/timing.json, build/notebooks/03_improved_ic.ipynb]
     metrics: [results/improved_ic/metrics.json]
-    plots:
-      - results/improved_ic/trajectory.csv: {x: t, y: e1}
   mpc1:
     cmd: mkdir -p build/notebooks && papermill notebooks/04_mpc1.ipynb build/notebooks/04_mpc1.ipynb
     deps: [notebooks/04_mpc1.ipynb, lib/icmpc]
     params: [shared, mpc1]
-    outs: [figures/mpc1, recordings/mpc1.rrd, results/mpc1/sets.json, results/mpc1/timing.json, build/notebooks/04_mpc1.ipynb]
+    outs: [results/mpc1/trajectory.csv, figures/mpc1, recordings/mpc1.rrd, results/mpc1/sets.json, results/mpc1/timing.json, build/notebooks/04_mpc1.ipynb]
     metrics: [results/mpc1/metrics.json]
-    plots:
-      - results/mpc1/trajectory.csv: {x: t, y: e1}
   mpc2:
     cmd: mkdir -p build/notebooks && papermill notebooks/05_mpc2.ipynb build/notebooks/05_mpc2.ipynb
     deps: [notebooks/05_mpc2.ipynb, lib/icmpc]
     params: [shared, mpc2]
-    outs: [figures/mpc2, recordings/mpc2.rrd, results/mpc2/sets.json, results/mpc2/timing.json, build/notebooks/05_mpc2.ipynb]
+    outs: [results/mpc2/trajectory.csv, figures/mpc2, recordings/mpc2.rrd, results/mpc2/sets.json, results/mpc2/timing.json, build/notebooks/05_mpc2.ipynb]
     metrics: [results/mpc2/metrics.json]
-    plots:
-      - results/mpc2/trajectory.csv: {x: t, y: e1}
   comparison:
     cmd: mkdir -p build/notebooks && papermill notebooks/06_comparison.ipynb build/notebooks/06_comparison.ipynb
     deps: [notebooks/06_comparison.ipynb, lib/icmpc]
     params: [shared, comparison]
-    outs: [figures/comparison, build/notebooks/06_comparison.ipynb]
+    outs: [results/comparison/trajectory.csv, figures/comparison, recordings/comparison.rrd, build/notebooks/06_comparison.ipynb]
     metrics: [results/comparison/metrics.json]
-    plots:
-      - results/comparison/trajectory.csv: {x: t, y: e1_ic}
   report:
     # the PDF from the deterministic outputs only (no timing.json); compute times come from
     # the committed benchmark results (make bench regenerates them)
     cmd: icmpc report
+    # the parameter tables of the report are read from params.yaml
+    params: [shared, nominal_ic, robust_ic, improved_ic, mpc1, mpc2, comparison]
     deps:
       - report/report.tex
       - report/sections
@@ -71,3 +61,133 @@ stages:
       - results/mpc2/metrics.json
       - results/comparison/metrics.json
     outs: [report/report.pdf, report/generated]
+
+# `dvc plots show` (writes dvc_plots/index.html) and `dvc plots diff` (against a commit or an
+# experiment): errors, inputs with units and c per section, from results/<section>/trajectory.csv
+plots:
+  - nominal_ic_errors:
+      title: "Nominal IC: error states"
+      template: linear
+      x: t
+      y: {results/nominal_ic/trajectory.csv: [e1, e2]}
+      x_label: time t [s]
+      y_label: e1 = y [m], e2 = theta [rad]
+  - nominal_ic_input:
+      title: "Nominal IC: input u = omega (|u| <= u_max)"
+      template: linear
+      x: t
+      y: {results/nominal_ic/trajectory.csv: u1}
+      x_label: time t [s]
+      y_label: u = omega [rad/s]
+  - nominal_ic_c:
+      title: "Nominal IC: interpolation coefficient c"
+      template: linear
+      x: t
+      y: {results/nominal_ic/trajectory.csv: c}
+      x_label: time t [s]
+      y_label: c [-]
+  - robust_ic_errors:
+      title: "Robust IC: error states"
+      template: linear
+      x: t
+      y: {results/robust_ic/trajectory.csv: [e1, e2]}
+      x_label: time t [s]
+      y_label: e1 = y [m], e2 = theta [rad]
+  - robust_ic_input:
+      title: "Robust IC: input u = omega and the random speed v(k)"
+      template: linear
+      x: t
+      y: {results/robust_ic/trajectory.csv: [u1, v]}
+      x_label: time t [s]
+      y_label: u = omega [rad/s], v [m/s]
+  - robust_ic_c:
+      title: "Robust IC: interpolation coefficient c"
+      template: linear
+      x: t
+      y: {results/robust_ic/trajectory.csv: c}
+      x_label: time t [s]
+      y_label: c [-]
+  - improved_ic_errors:
+      title: "Improved IC: lateral and heading error"
+      template: linear
+      x: t
+      y: {results/improved_ic/trajectory.csv: [e1, e2]}
+      x_label: time t [s]
+      y_label: e1 = y [m], e2 = theta [rad]
+  - improved_ic_input:
+      title: "Improved IC: turn rate omega (v is held at the line's speed)"
+      template: linear
+      x: t
+      y: {results/improved_ic/trajectory.csv: u2}
+      x_label: time t [s]
+      y_label: omega [rad/s]
+  - improved_ic_c:
+      title: "Improved IC: interpolation coefficient c"
+      template: linear
+      x: t
+      y: {results/improved_ic/trajectory.csv: c}
+      x_label: time t [s]
+      y_label: c [-]
+  - improved_ic_path:
+      title: "Improved IC: robot and reference in the plane"
+      template: scatter
+      x: {results/improved_ic/trajectory.csv: x}
+      y: {results/improved_ic/trajectory.csv: y}
+      x_label: x [m]
+      y_label: y [m]
+  - mpc1_errors:
+      title: "MPC1: tracking errors (world frame)"
+      template: linear
+      x: t
+      y: {results/mpc1/trajectory.csv: [e1, e2, e3]}
+      x_label: time t [s]
+      y_label: e1 = x - x_r [m], e2 = y - y_r [m], e3 = theta - theta_r [rad]
+  - mpc1_inputs:
+      title: "MPC1: inputs u1 = v, u2 = omega"
+      template: linear
+      x: t
+      y: {results/mpc1/trajectory.csv: [u1, u2]}
+      x_label: time t [s]
+      y_label: v [m/s], omega [rad/s]
+  - mpc1_path:
+      title: "MPC1: robot path (x, y)"
+      template: scatter
+      x: {results/mpc1/trajectory.csv: x}
+      y: {results/mpc1/trajectory.csv: y}
+      x_label: x [m]
+      y_label: y [m]
+  - mpc2_errors:
+      title: "MPC2: tracking errors (world frame)"
+      template: linear
+      x: t
+      y: {results/mpc2/trajectory.csv: [e1, e2, e3]}
+      x_label: time t [s]
+      y_label: e1 = x - x_r [m], e2 = y - y_r [m], e3 = theta - theta_r [rad]
+  - mpc2_inputs:
+      title: "MPC2: inputs u1 = v, u2 = omega"
+      template: linear
+      x: t
+      y: {results/mpc2/trajectory.csv: [u1, u2]}
+      x_label: time t [s]
+      y_label: v [m/s], omega [rad/s]
+  - mpc2_path:
+      title: "MPC2: robot path (x, y)"
+      template: scatter
+      x: {results/mpc2/trajectory.csv: x}
+      y: {results/mpc2/trajectory.csv: y}
+      x_label: x [m]
+      y_label: y [m]
+  - comparison_errors:
+      title: "IC against MPC1: lateral and heading error"
+      template: linear
+      x: t
+      y: {results/comparison/trajectory.csv: [e1_ic, e1_mpc, e2_ic, e2_mpc]}
+      x_label: time t [s]
+      y_label: lateral error [m], heading error [rad]
+  - comparison_omega:
+      title: "IC against MPC1: turn rate omega"
+      template: linear
+      x: t
+      y: {results/comparison/trajectory.csv: [omega_ic, omega_mpc]}
+      x_label: time t [s]
+      y_label: omega [rad/s]

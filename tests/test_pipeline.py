@@ -6,6 +6,7 @@ from __future__ import annotations
 
 import json
 import os
+import re
 import subprocess
 import sys
 from pathlib import Path
@@ -47,13 +48,21 @@ def built() -> Path:
 
 
 def _entities(path: Path) -> dict[str, int]:
-    """Entity path -> number of rows, from the recording read back (rerun-sdk 0.41)."""
+    """Entity path -> number of rows on the timelines (static rows, e.g. a series' name and
+    colour, not counted; a static-only entity maps to 1), from the recording read back
+    (rerun-sdk 0.41)."""
     summary = rr.chunk.RrdReader(str(path)).store().summary()
-    out = {}
+    out: dict[str, int] = {}
+    static: set[str] = set()
     for line in summary.splitlines():
         parts = line.split()
         if parts and parts[0].startswith("/"):  # one line per chunk: add them up
+            if "static=True" in line:
+                static.add(parts[0])
+                continue
             out[parts[0]] = out.get(parts[0], 0) + int(parts[1].split("=")[1])
+    for p in static - set(out):
+        out[p] = 1
     return out
 
 
@@ -75,6 +84,13 @@ def test_report_pdf_has_sections_errata_and_comparison(built):
     ):
         assert title in text, title
     assert "??" not in text  # no unresolved reference
+    # generated parameter tables (one per section), the conclusion, referenced tables
+    for key in ("sampling time", "reference_params", "horizon", "pose0", "q_lateral", "seed"):
+        assert key in text, key
+    assert text.count("simulated steps") >= 6  # the steps row of each parameter table
+    assert "Conclusion" in text and "Table 7" in text and "benchmark machine" in text
+    assert "0 (active)" in text
+    assert not re.search(r"−\d\.\d+ ?× ?10−1[0-9]", text)  # no -7.7e-14 "violations"
     # numbers in the text come from the results: the nominal C_N facet count appears
     m = json.loads((built / "results" / "nominal_ic" / "metrics.json").read_text())
     assert f"has {m['facets_cn']} facets" in text
@@ -91,14 +107,47 @@ def test_recordings_read_back(built, section):
     assert b"blueprint" in path.read_bytes()  # the layout is saved in the file
     steps = PARAMS[section]["steps"]
     assert ents["/series/error/e1"] == steps + 1
-    assert ents["/series/input/u1"] == steps
+    inputs = ("u",) if section in ("nominal_ic", "robust_ic") else ("v", "omega")
+    for key in inputs:  # named after the inputs (u = omega, or v and omega), not u1/u2
+        assert ents[f"/series/input/{key}"] == steps
+    assert "/series/input/u1" not in ents
+    assert ents["/series/input/omega_bounds" if len(inputs) == 2 else "/series/input/u_bounds"] == 2
     assert ents["/series/solve_time_us"] == steps
     assert ents["/phase/path"] == steps + 1
+    # y-up 2-D spaces (a flip transform), axes with tick labels and names
+    assert ents["/phase"] == 1 and ents["/phase/axes/names"] == 1
     if section.endswith("_ic"):
         assert ents["/phase/sets/Omega"] == 1 and ents["/phase/sets/C_N"] == 1
+        assert ents["/phase/set_labels/Omega"] == 1 and ents["/phase/set_labels/C_N"] == 1
         assert ents["/series/c"] == steps
+    if section == "robust_ic":
+        assert ents["/series/speed"] == steps  # the random speed v(k)
+    if section in ("mpc1", "mpc2"):
+        # no state or terminal sets in this MPC: the shared box X (labelled so) and U
+        assert ents["/phase/sets/X"] == 1 and ents["/input_plane/sets/U"] == 1
+        assert ents["/input_plane/u"] == steps
     if section in ("improved_ic", "mpc1", "mpc2"):
         assert ents["/world/robot"] == steps + 1 and ents["/world/reference"] == 1
+        assert ents["/world"] == 1
+
+
+def test_comparison_recording(built):
+    path = built / "recordings" / "comparison.rrd"
+    ents = _entities(path)
+    steps = PARAMS["comparison"]["steps"]
+    for who in ("ic", "mpc"):
+        assert ents[f"/world/{who}/robot"] == steps + 1
+        assert ents[f"/phase/{who}/path"] == steps + 1
+        assert ents[f"/series/omega/{who}"] == steps
+    assert ents["/phase/sets/C_N"] == 1
+
+
+def test_recording_is_named_and_carries_parameters(built):
+    """The viewer shows the recording's name (not "unknown") and its parameters."""
+    summary = rr.chunk.RrdReader(str(built / "recordings" / "mpc2.rrd")).store().summary()
+    lines = {ln.split()[0]: ln for ln in summary.splitlines() if ln.startswith("/__properties")}
+    assert "RecordingInfo:name" in lines["/__properties"]
+    assert "'horizon'" in lines["/__properties/params"]
 
 
 def test_results_are_byte_identical_on_rerun(built, tmp_path):

@@ -14,6 +14,8 @@ import subprocess
 from pathlib import Path
 from typing import Any
 
+import yaml
+
 from .errors import IcmpcError
 
 __all__ = ["build_pdf", "write_generated"]
@@ -29,11 +31,12 @@ SECTION_TITLES = {
 LABELS = {
     "steps": "steps",
     "tracking_cost": r"tracking cost $\sum e^T Q e + \bar u^T R \bar u$",
-    "max_error": "max.\\ error",
+    "max_error": r"largest error $\max_k \|e_k\|^{\dagger}$",
+    "settling_time": r"settling time$^{\dagger}$ [s]",
     "final_error": "final error",
     "final_heading_error": "final heading error",
-    "state_margin": "state-constraint margin",
-    "input_margin": "input-constraint margin",
+    "state_margin": "state-constraint margin$^{*}$",
+    "input_margin": "input-constraint margin$^{*}$",
     "area_omega": r"area of $\Omega_{max}$",
     "area_cn": "area of $C_N$",
     "facets_omega": r"facets of $\Omega_{max}$",
@@ -48,6 +51,65 @@ LABELS = {
     "gauge_x0_cmax": r"gauge of $x_0$ in $C_{max}$",
     "gauge_x0_cmax_dt1": r"gauge of $x_0$ in $C_{max}$ at $\Delta t = 1$",
     "dt_limit_x0": r"largest $\Delta t$ with $x_0 \in C_{max}$",
+    "minkowski_tracking_cost": "Minkowski (1.22): tracking cost",
+    "minkowski_final_error": "Minkowski (1.22): final error",
+    "minkowski_input_margin": "Minkowski (1.22): input-constraint margin$^{*}$",
+    "minkowski_c_initial": "Minkowski (1.22): initial $c$",
+    "minkowski_step_c_zero": "Minkowski (1.22): first step with $c = 0$",
+    "lifted_tracking_cost": "lifted (1.20): tracking cost",
+    "lifted_final_error": "lifted (1.20): final error",
+    "lifted_input_margin": "lifted (1.20): input-constraint margin$^{*}$",
+    "lifted_c_initial": "lifted (1.20): initial $c$",
+    "lifted_step_c_zero": "lifted (1.20): first step with $c = 0$",
+}
+
+#: a constraint margin closer to 0 than this is printed as 0 ("active"): the LP/QP solvers
+#: work to about 1e-9 on constraints of size 1-5, so -7.7e-14 is an active constraint, not a
+#: violation
+MARGIN_TOL = 1e-8
+
+ERROR_NOTE = (
+    r"$^{\dagger}$The largest error is the start's whenever the error only decreases; the "
+    r"settling time is the first time from which $\|e_k\| \le 2\,\%\,\|e_0\|$."
+)
+
+MARGIN_NOTE = (
+    r"$^{*}$Margin: the smallest distance $\min_k \min_i (g_i - F_i z_k)/\|F_i\|$ of the "
+    r"states (inputs) to the facets of $X$ ($U$) over the run; $\ge 0$ means every constraint "
+    r"held, $0$ that one was active. Values within $10^{-8}$ of $0$ (the solvers' tolerance) are "
+    r"printed as $0$."
+)
+
+#: meaning and unit of the parameters in params.yaml, for the parameter tables
+PARAM_LABELS = {
+    "dt": r"sampling time $\Delta t$ [s]",
+    "x_max": r"state bound $|x_i| \le x_{max}$",
+    "u_max": r"input bound $|u| \le u_{max}$ [rad/s]",
+    "v": "speed $v$ [m/s]",
+    "v_min": r"lowest speed $v_{min}$ [m/s]",
+    "v_max": r"highest speed $v_{max}$ [m/s]",
+    "N": "steps $N$ of $C_N$",
+    "steps": "simulated steps",
+    "Q": "state weight $Q$ (diagonal)",
+    "R": "input weight $R$ (diagonal)",
+    "x0": r"start $x_0 = [y, \theta]$",
+    "seed": "random seed of the speed sequence",
+    "variant": "recorded variant",
+    "pose0": r"start pose $(x, y, \theta)$",
+    "heading": "heading of the line [rad]",
+    "horizon": "horizon $N$",
+    "offset": "start pose minus the reference's first pose",
+    "reference": "reference trajectory",
+    "reference_params": "its parameters",
+    "on_infeasible": "on an infeasible QP",
+    "grid": "grid of starts per axis",
+    "q_lateral": "weight of the lateral error",
+    "q_heading": "weight of the heading error",
+    "r_omega": r"weight of $\omega$",
+}
+MPC_INPUT_LABELS = {
+    "u_min": r"input lower bounds $(v, \omega)$ [m/s, rad/s]",
+    "u_max": r"input upper bounds $(v, \omega)$ [m/s, rad/s]",
 }
 
 
@@ -65,6 +127,28 @@ def fmt(v: Any) -> str:
             return rf"{mant}\times 10^{{{int(exp)}}}"
         return f"{v:.4g}"
     return str(v)
+
+
+def fmt_margin(v: float) -> str:
+    """A constraint margin: 0 (active) within :data:`MARGIN_TOL`, else 4 digits."""
+    return r"0\ \text{(active)}" if abs(v) < MARGIN_TOL else fmt(float(v))
+
+
+def fmt_param(v: Any) -> str:
+    """A parameter value for a table (math mode): lists as [a, b], mappings as k = v."""
+    if isinstance(v, bool) or v is None:
+        return rf"\text{{{v}}}"
+    if isinstance(v, str):
+        return rf"\text{{{v.replace('_', chr(92) + '_')}}}"
+    if isinstance(v, int | float):
+        return fmt(v)
+    if isinstance(v, dict):
+        return r",\ ".join(
+            rf"\text{{{str(k).replace('_', chr(92) + '_')}}} = {fmt_param(x)}" for k, x in v.items()
+        )
+    if isinstance(v, list | tuple):
+        return "[" + r",\ ".join(fmt_param(x) for x in v) + "]"
+    return rf"\text{{{v}}}"
 
 
 _DIGITS = ("Zero", "One", "Two", "Three", "Four", "Five", "Six", "Seven", "Eight", "Nine")
@@ -88,28 +172,159 @@ def _read(path: Path) -> Any:
     return json.loads(path.read_text())
 
 
+ALL_SECTIONS = (*SECTION_TITLES, "comparison")
+#: keys of params.yaml's ``shared`` a section does not use (not listed in its table)
+UNUSED_SHARED = {"mpc1": {"x_max"}, "mpc2": {"x_max"}}
+
+
+def section_params(base: Path) -> dict[str, dict[str, Any]]:
+    """Every section's parameters as the pipeline runs it: ``shared`` merged with the
+    section's keys of ``params.yaml``."""
+    path = base / "params.yaml"
+    if not path.is_file():
+        raise IcmpcError(f"{path} is missing: the report's parameter tables are read from it")
+    data = yaml.safe_load(path.read_text()) or {}
+    out = {}
+    for sec in ALL_SECTIONS:
+        own = data.get(sec)
+        if not isinstance(own, dict):
+            raise IcmpcError(f"{path} has no mapping for section {sec!r}")
+        shared = {
+            k: v
+            for k, v in (data.get("shared") or {}).items()
+            if k not in UNUSED_SHARED.get(sec, set())
+        }
+        out[sec] = {**shared, **own}
+    return out
+
+
+def params_table(sec: str, params: dict[str, Any]) -> str:
+    """A tabular of the section's parameters: meaning, key in params.yaml, value."""
+    rows = []
+    for k, v in params.items():
+        label = (MPC_INPUT_LABELS.get(k) if sec in ("mpc1", "mpc2") else None) or PARAM_LABELS.get(
+            k, k.replace("_", " ")
+        )
+        key = k.replace("_", r"\_")
+        rows.append(rf"{label} & \texttt{{{key}}} & ${fmt_param(v)}$ \\")
+    return "\n".join(
+        [
+            r"\begin{tabular}{llr}",
+            r"\toprule",
+            r"parameter & key & value \\",
+            r"\midrule",
+            *rows,
+            r"\bottomrule",
+            r"\end{tabular}",
+        ]
+    )
+
+
+def _ratio_word(r: float, more: str, less: str) -> str:
+    return more if r > 1 else less
+
+
+def conclusion(m: dict[str, dict[str, Any]], cmp_: dict[str, Any], ratio_time: float) -> str:
+    """The conclusion, worded from the results (no number in it is typed)."""
+    nom, rob, imp, m1, m2 = (
+        m[s] for s in ("nominal_ic", "robust_ic", "improved_ic", "mpc1", "mpc2")
+    )
+    out = []
+    held = all(
+        x[k] >= -MARGIN_TOL for x in (nom, rob, imp) for k in ("state_margin", "input_margin")
+    )
+    mono = bool(nom.get("c_nonincreasing")) and bool(rob.get("c_nonincreasing"))
+    out.append(
+        "Interpolation control "
+        + ("kept every state in $X$ and every input in $U$" if held else "left $X$ or $U$")
+        + " in the nominal, robust and improved runs"
+        + (
+            ", and $c$ never increased in the nominal and robust runs"
+            if mono
+            else ", but $c$ increased at some step"
+        )
+        + rf"; their final errors are ${fmt(nom['final_error'])}$, ${fmt(rob['final_error'])}$ "
+        + rf"and ${fmt(imp['final_error'])}$, and they settle (to $2\,\%$ of the start's error) "
+        + rf"after ${fmt(nom['settling_time'])}$, ${fmt(rob['settling_time'])}$ and "
+        + rf"${fmt(imp['settling_time'])}$\,s."
+    )
+    share = rob["area_cn"] / nom["area_cn"]
+    out.append(
+        (
+            "Robustness to the speed range costs little here"
+            if share >= 0.9
+            else "Robustness to the speed range shrinks the set"
+        )
+        + rf": the robust $C_N$ has ${fmt(100 * share)}\,\%$ of the nominal one's area."
+    )
+    other = "minkowski" if "minkowski_c_initial" in imp else "lifted"
+    if f"{other}_c_initial" in imp:
+        c0, c0o = float(imp["c_initial"]), float(imp[f"{other}_c_initial"])
+        names = {"lifted": "the lifted LP (1.20)", "minkowski": "the Minkowski variant (1.22)"}
+        this = "lifted" if other == "minkowski" else "minkowski"
+        cost, cost_o = float(imp["tracking_cost"]), float(imp[f"{other}_tracking_cost"])
+        out.append(
+            rf"From the same start, {names[other]} starts at $c = {fmt(c0o)}$ against "
+            rf"${fmt(c0)}$ for {names[this]} (it rates the successor state) and reaches $c = 0$ "
+            rf"at step ${imp[f'{other}_step_c_zero']}$ against ${imp['step_c_zero']}$; the "
+            rf"tracking costs are ${fmt(cost_o)}$ and ${fmt(cost)}$, "
+            + (
+                "practically the same"
+                if abs(cost - cost_o) <= 0.01 * max(cost, cost_o)
+                else ("lower for " + names[other] if cost_o < cost else "lower for " + names[this])
+            )
+            + "."
+        )
+    out.append(
+        rf"Both MPCs track their references without a violated input bound "
+        rf"(final position errors ${fmt(m1['final_error'])}$ and ${fmt(m2['final_error'])}$\,m)."
+        if m1["input_margin"] >= -MARGIN_TOL and m2["input_margin"] >= -MARGIN_TOL
+        else r"An MPC run left its input bounds."
+    )
+    cr = float(cmp_["ic"]["tracking_cost"]) / float(cmp_["mpc"]["tracking_cost"])
+    fi, fm = float(cmp_["ic"]["region_fraction"]), float(cmp_["mpc"]["region_fraction"])
+    out.append(
+        rf"On the common task the MPC step takes ${fmt(ratio_time)}$ times as long as the "
+        rf"improved IC step, so the original's claim that IC saves computation "
+        + _ratio_word(ratio_time, "holds", "does not hold")
+        + rf"; the IC's tracking cost is ${fmt(cr)}$ times the MPC's ("
+        + _ratio_word(cr, "worse", "better")
+        + rf"), and the MPC converges from ${fmt(100 * fm)}\,\%$ of the grid of starts against "
+        rf"${fmt(100 * fi)}\,\%$ for IC, whose guarantee in exchange covers every state of its $C_N$."
+    )
+    return "\n".join(out) + "\n"
+
+
 def write_generated(root: str | Path = ".") -> list[Path]:
-    """Write ``report/generated/{macros,<section>_table,comparison_table}.tex``."""
+    """Write ``report/generated/``: ``macros.tex``, ``<section>_table.tex`` (metrics),
+    ``<section>_params.tex`` (parameters), ``comparison_table.tex``, ``bench_table.tex`` and
+    ``conclusion.tex``."""
     base = Path(root)
     gen = base / "report" / "generated"
     gen.mkdir(parents=True, exist_ok=True)
     macros: list[str] = [
-        "% generated by icmpc.report from results/ and benchmarks/results/: do not edit"
+        "% generated by icmpc.report from results/, params.yaml and benchmarks/results/: do not edit"
     ]
     files = []
-    for sec, title in SECTION_TITLES.items():
+    metrics: dict[str, dict[str, Any]] = {}
+    for sec in SECTION_TITLES:
         m = _read(base / "results" / sec / "metrics.json")
-        tex_name = sec.replace("_", "\\_")
+        metrics[sec] = m
         rows = []
         for k, v in m.items():
             macros.append(rf"\newcommand{{\{_macro_name(sec, k)}}}{{\ensuremath{{{fmt(v)}}}}}")
-            val = fmt(v) if isinstance(v, bool) else f"${fmt(v)}$"
+            if isinstance(v, bool):
+                val = fmt(v)
+            elif k.endswith("margin") and isinstance(v, int | float):
+                val = f"${fmt_margin(float(v))}$"
+            else:
+                val = f"${fmt(v)}$"
             rows.append(f"{LABELS.get(k, k.replace('_', ' '))} & {val} \\\\")
         table = "\n".join(
             [
                 r"\begin{tabular}{lr}",
                 r"\toprule",
-                rf"\multicolumn{{2}}{{l}}{{\textbf{{{title}}} (\texttt{{results/{tex_name}/metrics.json}})}} \\",
+                r"quantity & value \\",
                 r"\midrule",
                 *rows,
                 r"\bottomrule",
@@ -119,6 +334,31 @@ def write_generated(root: str | Path = ".") -> list[Path]:
         p = gen / f"{sec}_table.tex"
         p.write_text(table + "\n")
         files.append(p)
+    for sec, prm in section_params(base).items():
+        for k, v in prm.items():  # \Param<Section><Key>, for parameters named in the prose
+            macros.append(
+                rf"\newcommand{{\{_macro_name('param', sec, k)}}}{{\ensuremath{{{fmt_param(v)}}}}}"
+            )
+        p = gen / f"{sec}_params.tex"
+        p.write_text(params_table(sec, prm) + "\n")
+        files.append(p)
+    macros.append(rf"\newcommand{{\MarginNote}}{{{MARGIN_NOTE}}}")
+    macros.append(rf"\newcommand{{\ErrorNote}}{{{ERROR_NOTE}}}")
+    machine_file = base / "benchmarks" / "results" / "control_machine.json"
+    if machine_file.is_file():
+        mi = json.loads(machine_file.read_text())
+        machine = (
+            f"{mi.get('cpu', '?')}, {mi.get('cpus', '?')} logical CPUs, {mi.get('platform', '?')}, "
+            f"Python {mi.get('python', '?')}, numpy {mi.get('numpy', '?')}"
+        )
+    else:
+        machine = (
+            "not recorded with these results (benchmarks/results/control\\_machine.json is "
+            "written by make bench since this version)"
+        )
+    macros.append(
+        rf"\newcommand{{\BenchMachine}}{{{machine.replace('_', chr(92) + '_') if machine_file.is_file() else machine}}}"
+    )
     # the comparison: same task, plus the per-step compute times of the benchmark
     cmp_ = _read(base / "results" / "comparison" / "metrics.json")
     bench = {
@@ -141,6 +381,9 @@ def write_generated(root: str | Path = ".") -> list[Path]:
     macros.append(rf"\newcommand{{\TimeRatioMpcIc}}{{{fmt(ratio)}}}")
     rb = bench[("mpc1_N20", "cvxpy-rebuild")]
     macros.append(rf"\newcommand{{\TimeMpcOneCvxpy}}{{{fmt(float(rb['median_us']))}}}")
+    p = gen / "conclusion.tex"
+    p.write_text(conclusion(metrics, cmp_, ratio))
+    files.append(p)
     cost_ratio = float(cmp_["ic"]["tracking_cost"]) / float(cmp_["mpc"]["tracking_cost"])
     macros.append(rf"\newcommand{{\CostRatioIcMpc}}{{{fmt(cost_ratio)}}}")
     table = "\n".join(

@@ -1,0 +1,320 @@
+"""Figures, recordings and report fragments, checked on small synthetic runs (fast).
+
+- figure text is at least 8 pt *as printed*: font sizes read from the matplotlib objects,
+  scaled by the width each figure is included at in report/sections/*.tex over the figure's
+  width (the PDF's MediaBox, read back from the saved PDF);
+- units on the error and input axes, input bounds drawn, the reference on top of the path,
+  the vertex-control fan thinned, the robust speed panel;
+- the recording helpers: y-up spaces, names with units, set labels at distinct points;
+- the report's margin rounding and the conclusion's wording follow the numbers.
+"""
+
+from __future__ import annotations
+
+import io
+import re
+from pathlib import Path
+from types import SimpleNamespace
+
+import matplotlib.text
+import numpy as np
+import pytest
+import rerun as rr
+from hypothesis import given
+from hypothesis import strategies as st
+
+from icmpc import figures, record, report
+from icmpc.metrics import settling_time
+from icmpc.polytope import Polytope
+from icmpc.simulate import Trajectory
+
+ROOT = Path(__file__).resolve().parents[1]
+
+
+def _ic_traj(steps: int = 30) -> Trajectory:
+    t = np.arange(steps + 1) * 0.1
+    e = np.column_stack([-4.0 * np.exp(-t), 2.0 * np.exp(-t) * np.cos(t)])
+    return Trajectory(
+        t=t,
+        state=e,
+        error=e,
+        u=np.clip(-np.sin(t[:-1]), -1, 1)[:, None],
+        solve_time=np.full(steps, 2e-5),
+        status=("optimal",) * steps,
+        c=np.maximum(0.0, 0.8 - 0.1 * np.arange(steps)),
+    )
+
+
+def _tracking_traj(steps: int = 30) -> Trajectory:
+    t = np.arange(steps + 1) * 0.1
+    ref = np.column_stack([np.cos(0.5 * t), np.sin(0.5 * t), 0.5 * t + np.pi / 2])
+    pose = ref + np.exp(-t)[:, None] * np.array([0.3, -0.2, 0.1])
+    err = pose - ref
+    u = np.column_stack([0.5 + 0.1 * np.exp(-t[:-1]), 0.5 - 0.2 * np.exp(-t[:-1])])
+    return Trajectory(
+        t=t,
+        state=pose,
+        error=err,
+        u=u,
+        solve_time=np.full(steps, 1e-4),
+        status=("optimal",) * steps,
+        reference=ref,
+    )
+
+
+def _sets() -> dict[str, Polytope]:
+    ang = np.linspace(0, 2 * np.pi, 92, endpoint=False)
+    CN = np.column_stack([4.5 * np.cos(ang), 2.5 * np.sin(ang)])
+    return {
+        "X": Polytope.from_box([-5, -5], [5, 5]),
+        "C_N": Polytope.from_vertices(CN),
+        "Omega": Polytope.from_box([-1, -0.5], [1, 0.5]),
+    }
+
+
+def _make(name: str) -> object:
+    ic, tr = _ic_traj(), _tracking_traj()
+    if name == "states_input":
+        return figures.states_and_input(ic, title="t", u_max=1.0, speed=np.full(ic.steps, 0.9))
+    if name == "phase_plane":
+        vc = SimpleNamespace(C_N=_sets()["C_N"])
+        return figures.phase_plane(_sets(), ic, vc, title="t")  # type: ignore[arg-type]
+    if name == "plane":
+        return figures.tracking_plane(tr, title="t", others={"other": tr})
+    if name == "errors_input":
+        return figures.tracking_errors(tr, "t", np.array([0.0, -1.5]), np.array([2.0, 1.5]))
+    if name == "variants":
+        return figures.variants({"lifted": ic, "Minkowski": ic}, u_max=1.0)
+    if name == "ic_vs_mpc":
+        e = tr.error[:, 1:]
+        return figures.comparison(tr, tr, e, e, u_max=1.0)
+    raise KeyError(name)
+
+
+def _includes() -> list[tuple[str, str, float]]:
+    """(figure name, file, width as a fraction of \\textwidth) of every include."""
+    out = []
+    for tex in sorted((ROOT / "report" / "sections").glob("*.tex")):
+        for frac, path in re.findall(
+            r"\\includegraphics\[width=([0-9.]*)\\textwidth\]\{([^}]+)\}", tex.read_text()
+        ):
+            out.append((Path(path).stem, path, float(frac or 1.0)))
+    return out
+
+
+def _textwidth_in() -> float:
+    """\\textwidth of report.tex: A4 (210 mm) minus the geometry margins."""
+    src = (ROOT / "report" / "report.tex").read_text()
+    assert "a4paper" in src
+    margin_cm = float(re.search(r"margin=([0-9.]+)cm", src).group(1))  # type: ignore[union-attr]
+    return (210.0 - 2 * 10 * margin_cm) / 25.4
+
+
+def _pdf_width_in(fig: object) -> float:
+    buf = io.BytesIO()
+    fig.savefig(buf, format="pdf")  # type: ignore[attr-defined]
+    box = re.search(rb"/MediaBox \[ *0 0 ([0-9.]+) ([0-9.]+) *\]", buf.getvalue())
+    assert box is not None
+    return float(box.group(1)) / 72.0
+
+
+def test_every_included_figure_is_known():
+    names = {n for n, _, _ in _includes()}
+    assert names, "no \\includegraphics found in report/sections"
+    for n in names:
+        _make(n)  # raises KeyError for a figure this test does not cover
+
+
+@pytest.mark.parametrize(("name", "path", "frac"), _includes())
+def test_figure_text_is_at_least_8pt_as_printed(name, path, frac):
+    fig = _make(name)
+    fig.canvas.draw()  # type: ignore[attr-defined]
+    width = _pdf_width_in(fig)
+    # the PDF is the figure's own size (no tight bbox that would change the print scale)
+    assert width == pytest.approx(fig.get_size_inches()[0], rel=1e-3)  # type: ignore[attr-defined]
+    scale = frac * _textwidth_in() / width
+    sizes = [
+        (t.get_fontsize() * scale, t.get_text())
+        for t in fig.findobj(matplotlib.text.Text)  # type: ignore[attr-defined]
+        if t.get_visible() and t.get_text().strip()
+    ]
+    assert sizes
+    small = [(round(s, 2), txt) for s, txt in sizes if s < figures.MIN_FONT_PT - 1e-9]
+    assert not small, f"{path} at {frac}\\textwidth: text below 8 pt: {small[:5]}"
+    figures.plt.close(fig)  # type: ignore[arg-type]
+
+
+def _ylabels(fig) -> list[str]:
+    return [ax.get_ylabel() for ax in fig.axes]
+
+
+def _hlines(ax) -> set[float]:
+    return {
+        round(float(ln.get_ydata()[0]), 9)
+        for ln in ax.get_lines()
+        if len(set(np.asarray(ln.get_ydata(), dtype=float))) == 1
+    }
+
+
+def test_units_bounds_and_speed_panel():
+    fig = _make("states_input")
+    labels = _ylabels(fig)
+    assert "[rad/s]" in labels[1] and labels[-1] == "$v(k)$ [m/s]"
+    assert "[m]" in "".join(t.get_text() for t in fig.axes[0].get_legend().get_texts())
+    assert {-1.0, 1.0} <= _hlines(fig.axes[1])
+    fig = _make("errors_input")
+    labels = _ylabels(fig)
+    assert "[m]" in labels[0] and "[rad]" in labels[1]
+    assert {0.0, 2.0, -1.5, 1.5} <= _hlines(fig.axes[2])
+    fig = _make("ic_vs_mpc")
+    assert all("[" in lab for lab in _ylabels(fig))
+    figures.plt.close("all")
+
+
+def test_reference_is_drawn_dashed_on_top_of_the_path():
+    fig = _make("plane")
+    lines = {ln.get_label(): ln for ln in fig.axes[0].get_lines()}
+    ref, robot = lines["reference"], lines["robot"]
+    assert ref.get_zorder() > robot.get_zorder()
+    assert ref.get_linestyle() not in ("-", "solid")
+    figures.plt.close(fig)
+
+
+def test_phase_plane_fan_is_thinned_and_says_so():
+    fig = _make("phase_plane")
+    ax = fig.axes[0]
+    rays = [ln for ln in ax.get_lines() if ln.get_linewidth() == pytest.approx(0.4)]
+    assert 0 < len(rays) <= 12
+    legend = "".join(t.get_text() for t in fig.legends[0].get_texts())
+    assert "every 8th of 92 rays" in legend
+    assert ax.get_title()
+    figures.plt.close(fig)
+
+
+# ------------------------------------------------------------------ recording helpers
+def test_series_names_carry_units_and_distinct_colours():
+    assert [s.key for s in record.input_series(1)] == ["u"]
+    assert [s.key for s in record.input_series(2)] == ["v", "omega"]
+    assert record.input_series(2)[1].label == "ω [rad/s]"
+    for n in (2, 3):
+        errs = record.error_series(n)
+        assert all("[" in s.label for s in errs)
+        cols = [np.array(s.color, dtype=float) for s in errs]
+        assert min(np.linalg.norm(a - b) for i, a in enumerate(cols) for b in cols[i + 1 :]) > 100
+
+
+def test_set_labels_sit_at_distinct_boundary_points():
+    sets = _sets()
+    pts = {k: record._label_point(P, record.SET_LABEL_ANGLE[k]) for k, P in sets.items()}
+    for k, p in pts.items():  # on the set's boundary
+        assert float(sets[k].gauge(p)) == pytest.approx(1.0, abs=1e-9)
+    names = list(pts)
+    for i, a in enumerate(names):
+        for b in names[i + 1 :]:
+            assert np.linalg.norm(pts[a] - pts[b]) > 0.05 * 10.0, (a, b)
+
+
+def test_recording_spaces_are_y_up_with_axes(tmp_path):
+    path = record.record(
+        tmp_path / "r.rrd",
+        "t",
+        _tracking_traj(),
+        title="test",
+        params={"horizon": 5},
+        input_bounds=(np.array([0.0, -1.5]), np.array([2.0, 1.5])),
+        input_set=Polytope.from_box([0.0, -1.5], [2.0, 1.5]),
+        context_sets={"X": Polytope.from_box([-5, -5], [5, 5])},
+        context_note="not imposed",
+        about="about",
+    )
+    summary = rr.chunk.RrdReader(str(path)).store().summary()
+    rows = {ln.split()[0]: ln for ln in summary.splitlines() if ln.startswith("/")}
+    for space in ("/world", "/phase", "/input_plane"):
+        assert "Transform3D:scale" in rows[space]
+        assert f"{space}/axes/names" in rows and f"{space}/axes/ticks" in rows
+    for ent in ("/series/input/v", "/series/input/omega", "/series/input/v_bounds"):
+        assert ent in rows
+    assert "/phase/sets/X" in rows and "/input_plane/sets/U" in rows
+    assert "RecordingInfo:name" in rows["/__properties"]
+
+
+def test_bounds_and_ticks():
+    b = record.Bounds.of([np.array([[0.0, -0.3], [0.4, 0.0]])])
+    assert b.x0 < 0 < 0.4 < b.x1 and b.y0 < -0.3 and b.y1 > 0
+    assert record._nice_step(0.5) in (0.1, 0.2)
+    assert record._nice_step(10.0) == 2.0
+    assert record._tick_text(-0.0, 0.1) == "0"
+
+
+# ------------------------------------------------------------------ metrics and report
+@given(
+    st.floats(0.05, 5.0),
+    st.floats(0.1, 10.0),
+    st.integers(20, 300),
+)
+def test_settling_time_of_an_exponential(rate, e0, n):
+    t = np.arange(n) * 0.1
+    e = np.column_stack([e0 * np.exp(-rate * t), np.zeros(n)])
+    # independent: the first sample with e0 exp(-rate t) <= 0.02 e0 (monotone decay)
+    inside = np.flatnonzero(np.exp(-rate * t) <= 0.02)
+    want = float(t[inside[0]]) if inside.size else float(t[-1])
+    assert settling_time(t, e) == pytest.approx(want)
+
+
+def test_settling_time_counts_a_late_excursion():
+    t = np.arange(10.0)
+    e = np.array([1.0, 0.01, 0.01, 0.5, 0.01, 0.01, 0.0, 0.0, 0.0, 0.0])
+    assert settling_time(t, e[:, None]) == 4.0
+    assert settling_time(t, np.zeros((10, 2))) == 0.0
+
+
+def test_margins_round_at_the_solver_tolerance():
+    assert report.fmt_margin(-7.73e-14) == report.fmt_margin(0.0)
+    assert "active" in report.fmt_margin(-7.73e-14)
+    assert report.fmt_margin(0.25) == "0.25"
+    assert report.fmt_margin(-1e-3).startswith("-")  # a real violation shows
+
+
+def _metrics(cost_ic: float, cost_mpc: float) -> tuple[dict, dict]:
+    ic = {
+        "final_error": 1e-3,
+        "settling_time": 5.0,
+        "state_margin": 0.0,
+        "input_margin": 0.0,
+        "area_cn": 50.0,
+        "c_nonincreasing": True,
+        "tracking_cost": 10.0,
+        "c_initial": 0.7,
+        "step_c_zero": 8,
+        "minkowski_c_initial": 0.6,
+        "minkowski_step_c_zero": 7,
+        "minkowski_tracking_cost": 9.0,
+    }
+    m = {s: dict(ic) for s in ("nominal_ic", "robust_ic", "improved_ic", "mpc1", "mpc2")}
+    cmp_ = {
+        "ic": {"tracking_cost": cost_ic, "region_fraction": 0.3},
+        "mpc": {"tracking_cost": cost_mpc, "region_fraction": 0.8},
+    }
+    return m, cmp_
+
+
+def test_conclusion_follows_the_numbers():
+    m, c = _metrics(2.0, 1.0)
+    text = report.conclusion(m, c, ratio_time=3.0)
+    assert "saves computation holds" in text and "(worse)" in text
+    assert "lower for the Minkowski variant" in text
+    m, c = _metrics(1.0, 2.0)
+    text = report.conclusion(m, c, ratio_time=0.5)
+    assert "does not hold" in text and "(better)" in text
+    m["nominal_ic"]["input_margin"] = -0.1
+    assert "left $X$ or $U$" in report.conclusion(m, c, ratio_time=0.5)
+    assert not re.search(r"\d\.\d{5,}", text)  # numbers are formatted, not raw floats
+
+
+def test_readme_screenshots_exist_and_are_small():
+    readme = (ROOT / "README.md").read_text()
+    shots = re.findall(r"\((docs/screenshots/[^)]+\.png)\)", readme)
+    assert len(shots) >= 1
+    for s in shots:
+        data = (ROOT / s).read_bytes()
+        assert data[:8] == b"\x89PNG\r\n\x1a\n" and len(data) < 200_000, s
