@@ -306,6 +306,8 @@ def test_conclusion_follows_the_numbers():
     m, c = _metrics(1.0, 2.0)
     text = report.conclusion(m, c, ratio_time=0.5)
     assert "does not hold" in text and "(better)" in text
+    assert "does not hold" in report.comparison_verdict(c, 0.5)
+    assert "converges from more starts" in report.comparison_verdict(c, 0.5)
     m["nominal_ic"]["input_margin"] = -0.1
     assert "left $X$ or $U$" in report.conclusion(m, c, ratio_time=0.5)
     assert not re.search(r"\d\.\d{5,}", text)  # numbers are formatted, not raw floats

@@ -224,6 +224,23 @@ def _ratio_word(r: float, more: str, less: str) -> str:
     return more if r > 1 else less
 
 
+def comparison_verdict(cmp_: dict[str, Any], ratio_time: float) -> str:
+    """The comparison's verdict on the original's claim, worded from the numbers."""
+    cr = float(cmp_["ic"]["tracking_cost"]) / float(cmp_["mpc"]["tracking_cost"])
+    fi, fm = float(cmp_["ic"]["region_fraction"]), float(cmp_["mpc"]["region_fraction"])
+    starts = "more" if fm > fi else ("fewer" if fm < fi else "as many")
+    return (
+        "The claim "
+        + _ratio_word(ratio_time, "holds", "does not hold")
+        + " for the time per step in this implementation. The IC tracking cost is "
+        + rf"${fmt(cr)}$ times the MPC's ("
+        + _ratio_word(cr, "worse", "better")
+        + rf"), and MPC, which may also change the speed, converges from {starts} starts "
+        + rf"(${fmt(100 * fm)}\,\%$ against ${fmt(100 * fi)}\,\%$ of the grid)."
+        + "\n"
+    )
+
+
 def conclusion(m: dict[str, dict[str, Any]], cmp_: dict[str, Any], ratio_time: float) -> str:
     """The conclusion, worded from the results (no number in it is typed)."""
     nom, rob, imp, m1, m2 = (
@@ -353,8 +370,8 @@ def write_generated(root: str | Path = ".") -> list[Path]:
         )
     else:
         machine = (
-            "not recorded with these results (benchmarks/results/control\\_machine.json is "
-            "written by make bench since this version)"
+            r"not recorded with these results (\nolinkurl{benchmarks/results/control_machine.json}"
+            " is written by make bench since this version)"
         )
     macros.append(
         rf"\newcommand{{\BenchMachine}}{{{machine.replace('_', chr(92) + '_') if machine_file.is_file() else machine}}}"
@@ -383,6 +400,9 @@ def write_generated(root: str | Path = ".") -> list[Path]:
     macros.append(rf"\newcommand{{\TimeMpcOneCvxpy}}{{{fmt(float(rb['median_us']))}}}")
     p = gen / "conclusion.tex"
     p.write_text(conclusion(metrics, cmp_, ratio))
+    files.append(p)
+    p = gen / "comparison_verdict.tex"
+    p.write_text(comparison_verdict(cmp_, ratio))
     files.append(p)
     cost_ratio = float(cmp_["ic"]["tracking_cost"]) / float(cmp_["mpc"]["tracking_cost"])
     macros.append(rf"\newcommand{{\CostRatioIcMpc}}{{{fmt(cost_ratio)}}}")
