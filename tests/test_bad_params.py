@@ -395,14 +395,16 @@ def test_dvc_repro_and_exp_run_print_one_line(tmp_path):
 
 # ---------------------------------------------------------------------- the output lock
 def _rows(path: Path) -> dict[str, int]:
-    """Entity path -> number of rows of a recording (rerun-sdk 0.41)."""
+    """Entity path -> number of rows of a recording on the timelines (static rows, e.g. a
+    series' name and colour, counted apart as ``<path>#static``; rerun-sdk 0.41)."""
     import rerun as rr
 
     out: dict[str, int] = {}
     for line in rr.chunk.RrdReader(str(path)).store().summary().splitlines():
         parts = line.split()
         if parts and parts[0].startswith("/"):
-            out[parts[0]] = out.get(parts[0], 0) + int(parts[1].split("=")[1])
+            key = parts[0] + ("#static" if "static=True" in line else "")
+            out[key] = out.get(key, 0) + int(parts[1].split("=")[1])
     return out
 
 
