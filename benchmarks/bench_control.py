@@ -30,20 +30,25 @@ import numpy as np
 
 from icmpc.control import (
     MPC,
+    ExplicitInterpolationControl,
     ImprovedInterpolationControl,
     InterpolationControl,
     MinkowskiControl,
     VertexControl,
     design_ic,
+    design_tracking_ic,
 )
 from icmpc.models import (
     polytopic_error_model,
+    pose_from_error,
+    reference_range,
     seed_constraints,
     straight_line_error_model,
     tracking_error_model,
+    tracking_model,
     wrap_angle,
 )
-from icmpc.references import FigureEight
+from icmpc.references import Circle, FigureEight
 from icmpc.simulate import simulate_linear, simulate_tracking
 
 RESULTS = Path(__file__).parent / "results" / "control.json"
@@ -66,11 +71,14 @@ def per_call(fn: Callable[[Any], object], inputs: Sequence[Any], repeats: int = 
 
 def stats(case: str, method: str, times: list[float]) -> dict[str, Any]:
     q = statistics.quantiles(times, n=10)
+    q100 = statistics.quantiles(times, n=100)
     return {
         "case": case,
         "method": method,
         "median_us": round(statistics.median(times), 2),
         "p90_us": round(q[8], 2),
+        "p99_us": round(q100[98], 2),
+        "max_us": round(max(times), 2),
         "n": len(times),
     }
 
@@ -298,6 +306,32 @@ def main(argv: list[str] | None = None) -> int:
         ic_targets,
     )
 
+    # explicit IC (Algorithm 1's partition and affine laws) on the same states, side by side
+    # with the cvxpy baselines and the LP-based IC
+    eic = ExplicitInterpolationControl.from_design(d60)
+    compare(
+        "explicit_ic_nominal",
+        eic.control,
+        outside,
+        {"cvxpy-rebuild": post(rb), "cvxpy-param": post(pm), "icmpc-lp": ic.control},
+        3,
+        {"cvxpy-rebuild": 1500.0, "icmpc-lp": 7.0},
+    )
+
+    # the tracking IC (3-D robot-frame error, 2 inputs) along the circle: LP and explicit
+    circle = Circle(radius=2.0, speed=0.5)
+    tm = tracking_model(reference_range(circle), dt=DT, omega_bounds=(-0.25, 0.75))
+    dt3 = design_tracking_ic(tm, N=20)
+    ic3 = InterpolationControl.from_design(dt3)
+    eic3 = ExplicitInterpolationControl.from_design(dt3)
+    st3 = []
+    for v in dt3.C_N.vertices[:: max(1, len(dt3.C_N.vertices) // 10)]:
+        pose0 = pose_from_error(circle.sample(0.0).pose[0], 0.95 * v)
+        tr3 = simulate_tracking(ic3, circle, pose0, 40, DT, model=tm)
+        st3 += [e for e in tr3.error[:-1] if not dt3.Omega.contains(e)]
+    compare("tracking_ic_lp_3d", ic3.control, st3, {}, 15, {})
+    compare("explicit_ic_tracking_3d", eic3.control, st3, {"icmpc-lp": ic3.control}, 10, {})
+
     # robust IC (Section 1.3), v in [0.8, 1]
     As, Bs = polytopic_error_model(0.8, 1.0, DT)
     dr = design_ic(As, Bs, X, U, N=60)
@@ -384,7 +418,10 @@ def main(argv: list[str] | None = None) -> int:
     args.out.with_name(args.out.stem + "_machine.json").write_text(
         json.dumps(machine_info(), indent=2) + "\n"
     )
-    print(f"{'case':<28} {'method':<14} {'median us':>10} {'p90 us':>10}  ratio (target)")
+    print(
+        f"{'case':<28} {'method':<14} {'median us':>10} {'p90 us':>8} {'p99 us':>8} "
+        f"{'max us':>8}  ratio (target)"
+    )
     for r in rows:
         note = ""
         if r["method"] == "icmpc":
@@ -394,7 +431,8 @@ def main(argv: list[str] | None = None) -> int:
                 tgt = r["target_ratio"].get(k)
                 note += f"; {v}x vs {k}" + (f" (target >= {tgt}x)" if tgt else "")
         print(
-            f"{r['case']:<28} {r['method']:<14} {r['median_us']:>10.1f} {r['p90_us']:>10.1f}  {note}"
+            f"{r['case']:<28} {r['method']:<14} {r['median_us']:>10.1f} {r['p90_us']:>8.1f} "
+            f"{r['p99_us']:>8.1f} {r['max_us']:>8.1f}  {note}"
         )
     print(f"wrote {args.out}")
     return 0

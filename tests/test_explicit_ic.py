@@ -71,17 +71,20 @@ def test_explicit_equals_the_lp_on_the_seed_problems(seed_design):
     assert bool(np.all(ex._part.simplicial))  # every facet a simplex: the split is unique
     pts = states(d, 10_000, seed=1)
     assert len(pts) == 10_000
-    worst_dc = worst_du = worst_up = 0.0
+    worst_dc = worst_du = worst_dr = worst_up = 0.0
     for x in pts:
         r_ex, r_lp = ex.control(x), lp.control(x)
         worst_dc = max(worst_dc, abs(r_ex.c - r_lp.c))
         worst_du = max(worst_du, float(np.max(np.abs(r_ex.u - r_lp.u))))
+        worst_dr = max(worst_dr, float(np.max(np.abs(r_ex.r_v - r_lp.r_v))))
+        np.testing.assert_allclose(r_ex.r_v + r_ex.r_o, x, atol=1e-12)
         assert np.max(np.abs(r_ex.u)) <= 1.0 + 1e-12
         for Ai, Bi in zip(d.A, d.B, strict=True):  # every vertex system (robust)
             c_next = ex.control(Ai @ x + Bi @ r_ex.u).c
             worst_up = max(worst_up, c_next - r_ex.c)
     assert worst_dc <= 1e-9, worst_dc
     assert worst_du <= 1e-9, worst_du
+    assert worst_dr <= 1e-9, worst_dr  # the same (unique) split
     assert worst_up <= 1e-9, worst_up
     # an independent LP (scipy's linprog) on a subset
     FN, gN = normalized(np.asarray(d.C_N.F), np.asarray(d.C_N.g))

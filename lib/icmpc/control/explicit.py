@@ -72,8 +72,8 @@ class _Partition:
     E: Array  # (F, n) facet functions c = E x + e
     e: Array  # (F,)
     T: Array  # (S, n+1, n+1) barycentric maps lambda = T [x; 1]
-    L: Array  # (S, m, n) input laws u = L x + l
-    l: Array  # (S, m)
+    L: Array  # (S, m + n, n) input laws u = L x + l (first m rows), then r_v = L x + l
+    l: Array  # (S, m + n)
     a: Array  # (S, n) c = a x + b per simplex
     b: Array  # (S,)
     simplicial: NDArray[np.bool_]  # (F,) the facet is one simplex (a unique split)
@@ -118,8 +118,13 @@ class ExplicitInterpolationControl:
         self._M = np.vstack([self._FgN, p.E])
         self._off = np.concatenate([np.zeros(self._FgN.shape[0]), p.e])
         self._nF = self._FgN.shape[0]
-        self._Lfull = np.concatenate([p.L, p.l[:, :, None]], axis=2)  # [L | l] per region
         self._by_facet = [np.flatnonzero(p.facet_of == j) for j in range(p.E.shape[0])]
+        self._gmax = 1.0 + tol
+        self._shape = (n,)
+        # the simplex of each facet when it is the facet's only one (-1: test barycentrics)
+        self._single = np.array(
+            [int(c[0]) if c.size == 1 else -1 for c in self._by_facet], dtype=np.int64
+        ).tolist()
         self._Tx = np.ascontiguousarray(p.T[:, :, :n])
         self._Tc = np.ascontiguousarray(p.T[:, :, n])
 
@@ -133,7 +138,6 @@ class ExplicitInterpolationControl:
         n = self.n
         nv = len(V)
         P = np.vstack([np.hstack([V, np.ones((nv, 1))]), np.hstack([O, np.zeros((len(O), 1))])])
-        Y = np.vstack([Uv, O @ self.K.T])  # the input carried by each lifted point
         try:
             hull = ConvexHull(P, qhull_options="Qt")
         except QhullError as e:
@@ -158,8 +162,9 @@ class ExplicitInterpolationControl:
         simp = hull.simplices[idx]
         S = len(simp)
         T = np.empty((S, n + 1, n + 1))
-        L = np.empty((S, self.m, n))
-        lc = np.empty((S, self.m))
+        L = np.empty((S, self.m + n, n))  # rows: the input u, then the split r_v
+        lc = np.empty((S, self.m + n))
+        Yv = np.vstack([np.hstack([Uv, V]), np.hstack([O @ self.K.T, np.zeros((len(O), n))])])
         a = np.empty((S, n))
         b = np.empty(S)
         keep = np.ones(S, dtype=bool)
@@ -172,7 +177,7 @@ class ExplicitInterpolationControl:
                 continue
             Ts = np.linalg.inv(Xs)  # lambda = Ts [x; 1]
             T[s] = Ts
-            G = Y[verts].T @ Ts  # u = sum lambda_i y_i
+            G = Yv[verts].T @ Ts  # u = sum lambda_i y_i, r_v = sum_{C_N vertices} lambda_i v_i
             L[s], lc[s] = G[:, :n], G[:, n]
             cv = P[verts, n] @ Ts  # c = sum lambda_i c_i
             a[s], b[s] = cv[:n], cv[n]
@@ -216,15 +221,20 @@ class ExplicitInterpolationControl:
 
         One product :math:`[F_N/g_N; E] x + [0; e]` gives the gauge of x in :math:`C_N` and
         every facet function; :math:`c^* = \max(0, \max_j (E x + e)_j)`, and
-        :math:`c^* = 0` is exactly :math:`x \in \Omega` (u = K x there)."""
+        :math:`c^* = 0` is exactly :math:`x \in \Omega` (u = K x there). Then one affine
+        evaluation gives u and the split r_v."""
         t0 = time.perf_counter()
-        x_ = check_state(x, self.n, "ExplicitInterpolationControl")
+        if type(x) is np.ndarray and x.dtype == np.float64 and x.shape == self._shape:
+            x_ = x  # the hot path (NaN is caught by the gauge test below)
+        else:
+            x_ = check_state(x, self.n, "ExplicitInterpolationControl")
         s = self._M @ x_
         s += self._off
         nF = self._nF
-        gam = float(s[:nF].max())
-        if gam > 1 + self.tol:
-            raise _outside(x_, gam, "C_N")
+        gam = s[:nF].max()
+        if not gam <= self._gmax:
+            x_ = check_state(x_, self.n, "ExplicitInterpolationControl")  # NaN or inf
+            raise _outside(x_, float(gam), "C_N")
         f = s[nF:]
         j = int(f.argmax())
         c = float(f[j])
@@ -234,17 +244,25 @@ class ExplicitInterpolationControl:
                 solve_time=time.perf_counter() - t0,
                 c=0.0,
                 r_v=0.0 * x_,
-                r_o=x_,
+                r_o=x_.copy(),
             )
-        cands = self._by_facet[j]
-        if cands.size == 1:
-            k = int(cands[0])
-        else:
+        k = self._single[j]
+        if k < 0:
+            cands = self._by_facet[j]
             lam = np.einsum("sij,j->si", self._Tx[cands], x_) + self._Tc[cands]
             k = int(cands[int(np.argmax(lam.min(axis=1)))])
-        G = self._Lfull[k]
-        u = self.inputs.admissible(G[:, :-1] @ x_ + G[:, -1])
-        return ICResult(u=u, solve_time=time.perf_counter() - t0, c=min(1.0, c), r_v=x_, r_o=x_)
+        p = self._part
+        y = p.L[k] @ x_
+        y += p.l[k]
+        m = self.m
+        r_v = y[m:]
+        return ICResult(
+            u=self.inputs.admissible(y[:m]),
+            solve_time=time.perf_counter() - t0,
+            c=min(1.0, c),
+            r_v=r_v,
+            r_o=x_ - r_v,
+        )
 
     # ------------------------------------------------------------------ export
     def to_dict(self) -> dict[str, object]:
@@ -262,8 +280,10 @@ class ExplicitInterpolationControl:
                 {
                     "facet": int(p.facet_of[s]),
                     "vertices": P[p.simplices[s]].tolist(),
-                    "L": p.L[s].tolist(),
-                    "l": p.l[s].tolist(),
+                    "L": p.L[s, : self.m].tolist(),
+                    "l": p.l[s, : self.m].tolist(),
+                    "R_v": p.L[s, self.m :].tolist(),
+                    "r_v": p.l[s, self.m :].tolist(),
                     "a": p.a[s].tolist(),
                     "b": float(p.b[s]),
                     "T": p.T[s].tolist(),
@@ -302,8 +322,8 @@ class ExplicitInterpolationControl:
             + ", ".join(str(int(j)) for j in p.facet_of)
             + "};\n"
             + arr("T", p.T)
-            + arr("L", p.L)
-            + arr("l", p.l)
+            + arr("L", p.L[:, : self.m])
+            + arr("l", p.l[:, : self.m])
         )
         Path(path).write_text(text)
         return len(text.encode())
