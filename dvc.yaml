@@ -39,12 +39,18 @@ stages:
     params: [shared, comparison]
     outs: [results/comparison/trajectory.csv, figures/comparison, recordings/comparison.rrd, build/notebooks/06_comparison.ipynb]
     metrics: [results/comparison/metrics.json]
+  ic_tracking:
+    cmd: .venv/bin/python -m icmpc notebook ic_tracking --out .
+    deps: [notebooks/07_ic_tracking.ipynb, lib/icmpc]
+    params: [shared, ic_tracking]
+    outs: [results/ic_tracking/line.csv, results/ic_tracking/circle.csv, results/ic_tracking/figure_eight.csv, results/ic_tracking/sets.json, results/ic_tracking/timing.json, figures/ic_tracking, recordings/ic_tracking, build/notebooks/07_ic_tracking.ipynb]
+    metrics: [results/ic_tracking/metrics.json]
   report:
     # the PDF from the deterministic outputs only (no timing.json); compute times come from
     # the committed benchmark results (make bench regenerates them)
     cmd: .venv/bin/python -m icmpc report
     # the parameter tables of the report are read from params.yaml
-    params: [shared, nominal_ic, robust_ic, improved_ic, mpc1, mpc2, comparison]
+    params: [shared, nominal_ic, robust_ic, improved_ic, mpc1, mpc2, comparison, ic_tracking]
     deps:
       - report/report.tex
       - report/sections
@@ -56,12 +62,14 @@ stages:
       - figures/mpc1
       - figures/mpc2
       - figures/comparison
+      - figures/ic_tracking
       - results/nominal_ic/metrics.json
       - results/robust_ic/metrics.json
       - results/improved_ic/metrics.json
       - results/mpc1/metrics.json
       - results/mpc2/metrics.json
       - results/comparison/metrics.json
+      - results/ic_tracking/metrics.json
     outs: [report/report.pdf, report/generated]
 
 # `dvc plots show` (writes dvc_plots/index.html) and `dvc plots diff` (against a commit or an
@@ -193,3 +201,66 @@ plots:
       y: {results/comparison/trajectory.csv: [omega_ic, omega_mpc]}
       x_label: time t [s]
       y_label: omega [rad/s]
+  - ic_tracking_line_errors:
+      title: "Tracking IC, straight line: robot-frame errors"
+      template: linear
+      x: t
+      y: {results/ic_tracking/line.csv: [e1, e2, e3]}
+      x_label: time t [s]
+      y_label: e1 along-track [m], e2 lateral [m], e3 heading [rad]
+  - ic_tracking_line_inputs:
+      title: "Tracking IC, straight line: inputs v and omega"
+      template: linear
+      x: t
+      y: {results/ic_tracking/line.csv: [v, omega]}
+      x_label: time t [s]
+      y_label: v [m/s], omega [rad/s]
+  - ic_tracking_line_c:
+      title: "Tracking IC, straight line: interpolation coefficient c"
+      template: linear
+      x: t
+      y: {results/ic_tracking/line.csv: c}
+      x_label: time t [s]
+      y_label: c [-]
+  - ic_tracking_circle_errors:
+      title: "Tracking IC, circle: robot-frame errors"
+      template: linear
+      x: t
+      y: {results/ic_tracking/circle.csv: [e1, e2, e3]}
+      x_label: time t [s]
+      y_label: e1 along-track [m], e2 lateral [m], e3 heading [rad]
+  - ic_tracking_circle_inputs:
+      title: "Tracking IC, circle: inputs v and omega"
+      template: linear
+      x: t
+      y: {results/ic_tracking/circle.csv: [v, omega]}
+      x_label: time t [s]
+      y_label: v [m/s], omega [rad/s]
+  - ic_tracking_circle_c:
+      title: "Tracking IC, circle: interpolation coefficient c"
+      template: linear
+      x: t
+      y: {results/ic_tracking/circle.csv: c}
+      x_label: time t [s]
+      y_label: c [-]
+  - ic_tracking_figure_eight_errors:
+      title: "Tracking IC, figure eight: robot-frame errors"
+      template: linear
+      x: t
+      y: {results/ic_tracking/figure_eight.csv: [e1, e2, e3]}
+      x_label: time t [s]
+      y_label: e1 along-track [m], e2 lateral [m], e3 heading [rad]
+  - ic_tracking_figure_eight_inputs:
+      title: "Tracking IC, figure eight: inputs v and omega"
+      template: linear
+      x: t
+      y: {results/ic_tracking/figure_eight.csv: [v, omega]}
+      x_label: time t [s]
+      y_label: v [m/s], omega [rad/s]
+  - ic_tracking_figure_eight_c:
+      title: "Tracking IC, figure eight: interpolation coefficient c"
+      template: linear
+      x: t
+      y: {results/ic_tracking/figure_eight.csv: c}
+      x_label: time t [s]
+      y_label: c [-]

@@ -64,3 +64,16 @@ comparison:
   q_lateral: 1.0
   q_heading: 1.0
   r_omega: 1.0
+ic_tracking:       # the tracking IC (beyond the report): robot-frame error, both inputs
+  N: 20            # steps of the inner-approximated robust C_N
+  steps: 300
+  directions: 150  # support directions per step of the inner C_k
+  Q: [1.0, 1.0, 0.5]
+  R: [0.1, 0.1]
+  v_bounds: [0.0, 2.0]        # the robot's speed [m/s]
+  start_gauge: 0.9            # start: 0.9 x the vertex of C_N farthest out of Omega
+  line: {speed: 1.0, e_max: [1.0, 1.0, 1.0], omega_delta: 0.5}
+  circle: {radius: 2.0, speed: 0.5, e_max: [1.0, 1.0, 1.0], omega_delta: 0.5}
+  # one robust design over the whole figure eight needs a smaller box and delta (larger ones
+  # give an empty Omega: the (v_r, omega_r) range is wide)
+  figure_eight: {size: 2.0, period: 40.0, e_max: [0.5, 0.5, 0.5], omega_delta: 0.2}

@@ -40,6 +40,27 @@ KNOWN_MPC = (
 
 # (section, --set values, expected message after "ParameterError: ")
 SET_CASES = [
+    # the tracking IC's nested reference mappings and its checks
+    ("ic_tracking", ["R=[0.1,-1]"], "Q must be >= 0 and R > 0"),
+    ("ic_tracking", ["start_gauge=1.5"], "start_gauge must be in (0, 1], got 1.5"),
+    ("ic_tracking", ["directions=4"], "directions must be at least 6"),
+    ("ic_tracking", ["v_bounds=[2,0]"], "v_bounds must be [v_min, v_max] with v_min < v_max"),
+    (
+        "ic_tracking",
+        ["line={speed: 1.0, e_max: [1, 1, 2], omega_delta: 0.5}"],
+        "line: e_max must be positive with a heading bound below pi/2",
+    ),
+    (
+        "ic_tracking",
+        ["circle={radius: 2, speed: 0.5, e_max: [1, 1, 1], omega_delta: 0.5, colour: red}"],
+        "unknown key 'circle.colour' in circle",
+    ),
+    (
+        "ic_tracking",
+        ["circle={radius: -2, speed: 0.5, e_max: [1, 1, 1], omega_delta: 0.5}"],
+        "circle.radius must be a positive number, got -2",
+    ),
+    ("ic_tracking", ["line=5"], "line must be a mapping, got 5"),
     ("mpc1", ["horizon=-3"], "horizon must be a positive integer, got -3"),
     ("mpc1", ["horizon=0"], "horizon must be a positive integer, got 0"),
     ("mpc1", ["horizon=1.7"], "horizon must be a positive integer, got 1.7"),

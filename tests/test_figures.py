@@ -85,6 +85,11 @@ def _make(name: str) -> object:
         return figures.tracking_errors(tr, "t", np.array([0.0, -1.5]), np.array([2.0, 1.5]))
     if name == "variants":
         return figures.variants({"lifted": ic, "Minkowski": ic}, u_max=1.0)
+    if name.endswith("_plane"):  # the tracking IC's paths (line_plane, circle_plane, ...)
+        return figures.tracking_plane(tr, title="t")
+    if name.endswith("_errors"):  # the tracking IC (line_errors, circle_errors, ...)
+        tic = Trajectory(**{**tr.__dict__, "c": np.maximum(0.0, 0.9 - 0.1 * np.arange(tr.steps))})
+        return figures.tracking_ic(tic, (0.0, 2.0), (-0.25, 0.75), title="t")
     if name == "ic_vs_mpc":
         e = tr.error[:, 1:]
         return figures.comparison(tr, tr, e, e, u_max=1.0)

@@ -33,6 +33,7 @@ NOTEBOOKS = {
     "mpc1": "04_mpc1",
     "mpc2": "05_mpc2",
     "comparison": "06_comparison",
+    "ic_tracking": "07_ic_tracking",
 }
 PARAMS = yaml.safe_load((ROOT / "params.yaml").read_text())
 
@@ -78,6 +79,7 @@ def test_report_pdf_has_sections_errata_and_comparison(built):
         "MPC1",
         "MPC2",
         "Errata and interpretation",
+        "Beyond the report: interpolation control that tracks",
         "Comparison: IC against MPC on the same task",
         "median time per step",
         "tracking cost (same weights)",
@@ -213,6 +215,7 @@ SMALL = {
     "mpc1": {"steps": 12, "horizon": 8},
     "mpc2": {"steps": 12, "horizon": 8},
     "comparison": {"steps": 12, "grid": 2},
+    "ic_tracking": {"steps": 12, "N": 3, "directions": 30},
 }
 
 
@@ -230,6 +233,11 @@ def test_notebook_runs_with_small_parameters(section, tmp_path):
     m = json.loads((tmp_path / "results" / section / "metrics.json").read_text())
     if section == "comparison":
         assert m["grid"] == 2 and "tracking_cost" in m["ic"]
+    elif section == "ic_tracking":
+        for ref in ("line", "circle", "figure_eight"):
+            assert m[ref]["steps"] == 12 and m[ref]["c_nonincreasing"] is True
+            rrd = tmp_path / "recordings" / "ic_tracking" / f"{ref}.rrd"
+            assert _entities(rrd)["/series/error/e1"] == 13
     else:
         assert m["steps"] == 12
         assert _entities(tmp_path / "recordings" / f"{section}.rrd")["/series/error/e1"] == 13

@@ -10,6 +10,8 @@ nonlinear unicycle along the line and the circle.
 
 from __future__ import annotations
 
+import os
+
 import numpy as np
 import pytest
 
@@ -21,6 +23,10 @@ from icmpc.sets import inner_controllable_sets, lqr_invariant_set
 from icmpc.simulate import simulate_tracking
 
 from .lpcheck import autonomous_violation, brute_vertices, controlled_step_violation, normalized
+
+#: random starts per reference (ICMPC_TRACKING_STARTS=1000 for the issue's full check; the
+#: default keeps `make test` short)
+STARTS = max(21, int(os.environ.get("ICMPC_TRACKING_STARTS", "80")))
 
 REFS = {
     "line": (StraightLine(speed=1.0), (-0.5, 0.5)),
@@ -80,7 +86,8 @@ def test_closed_loops_on_the_unicycle(setup):
     C = d.C_N
     V = C.vertices
     starts = []
-    while len(starts) < 60:  # uniform in C_N (rejection), plus near-vertex starts
+    k = STARTS - 20
+    while len(starts) < k:  # uniform in C_N (rejection), plus near-vertex starts
         x = rng.uniform(-m.e_max, m.e_max)
         if C.contains(x, tol=-1e-9):
             starts.append(x)

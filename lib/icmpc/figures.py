@@ -313,6 +313,43 @@ def tracking_errors(
     return fig
 
 
+def tracking_ic(
+    traj: Trajectory,
+    v_bounds: tuple[float, float],
+    omega_bounds: tuple[float, float],
+    title: str = "",
+) -> Figure:
+    """The tracking IC's closed loop: the robot-frame errors (along-track e1, lateral e2 [m],
+    heading e3 [rad]), the inputs v [m/s] and ω [rad/s] with their bounds, and the
+    interpolation coefficient c over time."""
+    fig, axs = plt.subplots(4, 1, figsize=(HALF_WIDTH, 4.9), sharex=True)
+    ax = list(axs)
+    t, E = traj.t, traj.error
+    ax[0].plot(t, E[:, 0], color="C0", label="$e_1$ along-track")
+    ax[0].plot(t, E[:, 1], color="C1", label="$e_2$ lateral")
+    ax[0].set_ylabel("[m]")
+    ax[0].legend(loc="upper right")
+    ax[1].plot(t, E[:, 2], color="C2")
+    ax[1].set_ylabel("$e_3$ [rad]")
+    ax[2].step(t[:-1], traj.u[:, 0], where="post", color="C3", label="$v$ [m/s]")
+    ax[2].step(t[:-1], traj.u[:, 1], where="post", color="C4", label=r"$\omega$ [rad/s]")
+    for b in v_bounds:
+        ax[2].axhline(b, color="C3", ls=(0, (4, 2)), lw=0.8, alpha=0.7)
+    for b in omega_bounds:
+        ax[2].axhline(b, color="C4", ls=(0, (4, 2)), lw=0.8, alpha=0.7)
+    ax[2].set_ylabel("input (- - bounds)")
+    ax[2].legend(loc="upper right", ncol=2)
+    if traj.c is not None:
+        ax[3].step(t[:-1], traj.c, where="post", color="k")
+    ax[3].set_ylabel("$c$")
+    ax[3].set_ylim(-0.05, 1.05)
+    ax[3].set_xlabel("time [s]")
+    if title:
+        ax[0].set_title(title)
+    fig.align_ylabels(ax)
+    return fig
+
+
 def comparison(
     ic: Trajectory,
     mpc: Trajectory,

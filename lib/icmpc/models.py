@@ -42,6 +42,7 @@ __all__ = [
     "body_velocity",
     "line_error",
     "polytopic_error_model",
+    "pose_from_error",
     "reference_range",
     "robot_frame_error",
     "seed_constraints",
@@ -286,6 +287,21 @@ def robot_frame_error(pose: ArrayLike, ref_pose: ArrayLike) -> Array:
     dx, dy = r[..., 0] - p[..., 0], r[..., 1] - p[..., 1]
     c, s = np.cos(p[..., 2]), np.sin(p[..., 2])
     return np.stack([c * dx + s * dy, -s * dx + c * dy, wrap_angle(r[..., 2] - p[..., 2])], -1)
+
+
+def pose_from_error(ref_pose: ArrayLike, e: ArrayLike) -> Array:
+    r"""The robot pose whose robot-frame error (:func:`robot_frame_error`) against
+    ``ref_pose`` is e: :math:`\theta = \theta_r - e_3`,
+    :math:`p = p_r - R(\theta)\,[e_1, e_2]^T`."""
+    r = np.asarray(ref_pose, dtype=float).reshape(-1)
+    e_ = np.asarray(e, dtype=float).reshape(-1)
+    if r.shape != (3,) or e_.shape != (3,) or not np.all(np.isfinite(np.r_[r, e_])):
+        raise DimensionError(
+            f"pose_from_error expects a finite pose and error of 3 numbers, got {r} and {e_}"
+        )
+    th = r[2] - e_[2]
+    c, s = np.cos(th), np.sin(th)
+    return np.array([r[0] - (c * e_[0] - s * e_[1]), r[1] - (s * e_[0] + c * e_[1]), th])
 
 
 @dataclass(frozen=True)

@@ -436,6 +436,72 @@ class Comparison(Shared):
     r_omega: float = pos_float(1.0, "weight on the turn rate")
 
 
+class TrackingReference(_Section):
+    """One reference of the tracking IC and its design box."""
+
+    e_max: Vec3 = vec_field(3, [1.0, 1.0, 1.0], "error box |e_i| <= e_max [m, m, rad]")
+    omega_delta: float = pos_float(
+        0.5, "turn-rate authority [rad/s]: omega within the reference's range +- delta"
+    )
+
+    @model_validator(mode="after")
+    def _heading_below_half_pi(self) -> Self:
+        if not self.e_max[2] < math.pi / 2 or min(self.e_max) <= 0:
+            raise ValueError(
+                f"e_max must be positive with a heading bound below pi/2, got {list(self.e_max)}"
+            )
+        return self
+
+
+class TrackingLine(TrackingReference):
+    speed: float = pos_float(1.0, "the line's speed v_r [m/s]")
+
+
+class TrackingCircle(TrackingReference):
+    radius: float = pos_float(2.0, "radius [m]")
+    speed: float = pos_float(0.5, "speed v_r [m/s]")
+
+
+class TrackingEight(TrackingReference):
+    size: float = pos_float(2.0, "size a of the lemniscate [m]")
+    period: float = pos_float(40.0, "period [s]")
+
+
+class ICTracking(Shared):
+    """The tracking IC: robust IC on the robot-frame error with both inputs (issue 7)."""
+
+    N: int = pos_int(20, "steps of the inner-approximated robust C_N")
+    steps: int = pos_int(300, "closed-loop steps per reference")
+    directions: int = pos_int(150, "support directions per step of the inner C_k (>= 6)")
+    Q: Vec3 = vec_field(3, [1.0, 1.0, 0.5], "LQR state weights (diagonal) on e1, e2, e3")
+    R: Vec2 = vec_field(2, [0.1, 0.1], "LQR input weights (diagonal) on u1, u2")
+    v_bounds: Vec2 = vec_field(2, [0.0, 2.0], "the robot's speed bounds [m/s]")
+    start_gauge: float = pos_float(
+        0.9, "start error: this fraction of the vertex of C_N farthest out of Omega (<= 1)"
+    )
+    line: TrackingLine = _field(TrackingLine(), "the straight line", "a mapping")
+    circle: TrackingCircle = _field(TrackingCircle(), "the circle", "a mapping")
+    figure_eight: TrackingEight = _field(
+        TrackingEight(e_max=(0.5, 0.5, 0.5), omega_delta=0.2), "the figure eight", "a mapping"
+    )
+
+    @model_validator(mode="after")
+    def _checks(self) -> Self:
+        if self.start_gauge > 1:
+            raise ValueError(f"start_gauge must be in (0, 1], got {self.start_gauge}")
+        if min(self.Q) < 0 or min(self.R) <= 0:
+            raise ValueError(
+                f"Q must be >= 0 and R > 0 (diagonals), got Q = {list(self.Q)}, R = {list(self.R)}"
+            )
+        if self.directions < 6:
+            raise ValueError(f"directions must be at least 6 (2n), got {self.directions}")
+        if not self.v_bounds[0] < self.v_bounds[1]:
+            raise ValueError(
+                f"v_bounds must be [v_min, v_max] with v_min < v_max, got {list(self.v_bounds)}"
+            )
+        return self
+
+
 SCHEMAS: dict[str, type[_Section]] = {
     "nominal_ic": NominalIC,
     "robust_ic": RobustIC,
@@ -443,6 +509,7 @@ SCHEMAS: dict[str, type[_Section]] = {
     "mpc1": MPC1,
     "mpc2": MPC2,
     "comparison": Comparison,
+    "ic_tracking": ICTracking,
 }
 
 
@@ -458,6 +525,19 @@ def _one_line(section: str, cls: type[BaseModel], e: ValidationError) -> str:
     loc = [str(x) for x in err["loc"]]
     key = loc[0] if loc else ""
     kind = err["type"]
+    sub = cls.model_fields[key].annotation if key in cls.model_fields else None
+    if len(loc) >= 1 and isinstance(sub, type) and issubclass(sub, BaseModel):
+        # an error inside a nested mapping (e.g. ic_tracking's line): name the path
+        inner = loc[1] if len(loc) > 1 else ""
+        where = f"{key}.{inner}" if inner else key
+        if kind == "extra_forbidden":
+            return f"unknown key {where!r} in {key}; known: {sorted(sub.model_fields)}"
+        if kind == "value_error":
+            return f"{where}: {err['ctx']['error']}"
+        if kind == "icmpc":
+            return f"{where} {err['ctx']['msg']}"
+        if inner:
+            return f"{where} must be {_expects(sub, inner)}, got {err['input']!r}"
     if kind == "extra_forbidden":
         return (
             f"unknown parameter {key!r} for section {section!r}; known: {sorted(cls.model_fields)}"
@@ -514,9 +594,18 @@ def checked(section: str, params: Mapping[str, Any]) -> dict[str, Any]:
 
 def _yaml_default(cls: type[BaseModel], key: str) -> str:
     d = cls.model_fields[key].default
-    if isinstance(d, tuple):
-        d = list(d)
-    return _flow(d)
+    if isinstance(d, BaseModel):  # a nested mapping (e.g. ic_tracking's references)
+        d = d.model_dump()
+    return _flow(_plain(d))
+
+
+def _plain(v: Any) -> Any:
+    """Tuples as lists, recursively (what YAML shows)."""
+    if isinstance(v, tuple | list):
+        return [_plain(x) for x in v]
+    if isinstance(v, dict):
+        return {k: _plain(x) for k, x in v.items()}
+    return v
 
 
 def _flow(v: Any) -> str:

@@ -69,11 +69,17 @@ class Series:
     color: tuple[int, int, int]
 
 
-def error_series(n_states: int) -> tuple[Series, ...]:
+#: the robot-frame error of the tracking IC (icmpc.models.robot_frame_error)
+ROBOT_FRAME_LABELS = ("e1 along-track [m]", "e2 lateral [m]", "e3 heading [rad]")
+
+
+def error_series(n_states: int, names: Sequence[str] | None = None) -> tuple[Series, ...]:
     """The error states with units: (y, θ) for the seed's line error, the world-frame pose
-    error (2.3) for three states."""
+    error (2.3) for three states, or the given ``names``."""
     labels: tuple[str, ...]
-    if n_states == 2:
+    if names is not None:
+        labels = tuple(names)
+    elif n_states == 2:
         labels = ("e1 = y [m]", "e2 = θ [rad]")
     elif n_states == 3:
         labels = ("e1 = x − x_r [m]", "e2 = y − y_r [m]", "e3 = θ − θ_r [rad]")
@@ -360,6 +366,7 @@ def record(
     context_note: str = "",
     extra_series: Mapping[str, tuple[Series, np.ndarray]] | None = None,
     about: str = "",
+    error_labels: Sequence[str] | None = None,
 ) -> Path:
     """Write ``path`` (.rrd) for the run ``traj`` of section ``name``.
 
@@ -383,11 +390,14 @@ def record(
         More per-step series: entity key -> (legend, values per step), one view each.
     about
         Markdown shown in an "about" view (what the views show).
+    error_labels
+        Legend names of the error states (default: by their number, see
+        :func:`error_series`).
     """
     path.parent.mkdir(parents=True, exist_ok=True)
     tracking = traj.reference is not None
     E = traj.error
-    errs = error_series(E.shape[1])
+    errs = error_series(E.shape[1], error_labels)
     ins = input_series(traj.u.shape[1])
     sets = dict(sets or {})
     context_sets = dict(context_sets or {})

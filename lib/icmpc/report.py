@@ -172,9 +172,62 @@ def _read(path: Path) -> Any:
     return json.loads(path.read_text())
 
 
-ALL_SECTIONS = (*SECTION_TITLES, "comparison")
+ALL_SECTIONS = (*SECTION_TITLES, "comparison", "ic_tracking")
 #: keys of params.yaml's ``shared`` a section does not use (not listed in its table)
-UNUSED_SHARED = {"mpc1": {"x_max"}, "mpc2": {"x_max"}}
+UNUSED_SHARED = {"mpc1": {"x_max"}, "mpc2": {"x_max"}, "ic_tracking": {"x_max", "u_max"}}
+
+#: rows of the tracking-IC table: metric key -> label (one column per reference)
+TRACKING_ROWS = {
+    "c_initial": "initial $c$",
+    "step_c_zero": "first step with $c = 0$",
+    "c_nonincreasing": "$c$ never increases",
+    "tracking_cost": r"tracking cost $\sum e^T Q e + u^T R u$",
+    "max_error": r"largest error $\max_k \|e_k\|$",
+    "final_error": r"final error $\|e_K\|$ (along-track included)",
+    "settling_time": r"settling time$^{\dagger}$ [s]",
+    "state_margin": "state-constraint margin$^{*}$",
+    "input_margin_v": "margin of $v$ to its bounds$^{*}$",
+    "input_margin_omega": r"margin of $\omega$ to its bounds$^{*}$",
+    "volume_cn": "volume of $C_N$",
+    "volume_box": "volume of the box $X$",
+    "volume_omega": r"volume of $\Omega$",
+    "facets_cn": "facets of $C_N$",
+    "vertices_cn": "vertices of $C_N$",
+}
+TRACKING_REFS = {"line": "line", "circle": "circle", "figure_eight": "figure eight"}
+
+
+def tracking_table(m: dict[str, dict[str, Any]]) -> str:
+    """The tracking IC's results, one column per reference."""
+    rows = []
+    for k, label in TRACKING_ROWS.items():
+        vals = []
+        for ref in TRACKING_REFS:
+            v = m[ref][k]
+            vals.append(
+                fmt(v)
+                if isinstance(v, bool)
+                else f"${fmt_margin(float(v)) if k.endswith(('margin', '_v', '_omega')) else fmt(v)}$"
+            )
+        rows.append(f"{label} & " + " & ".join(vals) + r" \\")
+    wrows = [
+        rf"remainder bound $\bar w_{i + 1}$ (the box W) & "
+        + " & ".join(f"${fmt(float(m[ref]['w_max'][i]))}$" for ref in TRACKING_REFS)
+        + r" \\"
+        for i in range(3)
+    ]
+    return "\n".join(
+        [
+            r"\begin{tabular}{lrrr}",
+            r"\toprule",
+            r"quantity & " + " & ".join(TRACKING_REFS.values()) + r" \\",
+            r"\midrule",
+            *rows,
+            *wrows,
+            r"\bottomrule",
+            r"\end{tabular}",
+        ]
+    )
 
 
 def section_params(base: Path) -> dict[str, dict[str, Any]]:
@@ -458,6 +511,17 @@ def write_generated(root: str | Path = ".") -> list[Path]:
         )
         + "\n"
     )
+    files.append(p)
+    # the tracking IC (beyond the report)
+    trk = _read(base / "results" / "ic_tracking" / "metrics.json")
+    for ref, mm in trk.items():
+        for k, v in mm.items():
+            if isinstance(v, int | float | bool):
+                macros.append(
+                    rf"\newcommand{{\{_macro_name('ictrack', ref, k)}}}{{\ensuremath{{{fmt(v)}}}}}"
+                )
+    p = gen / "ic_tracking_table.tex"
+    p.write_text(tracking_table(trk) + "\n")
     files.append(p)
     mp = gen / "macros.tex"
     mp.write_text("\n".join(macros) + "\n")

@@ -1,0 +1,216 @@
+"""The tracking IC (beyond the report): robust interpolation control on the robot-frame
+tracking error with both inputs, along the line, the circle and the figure eight, on the
+nonlinear unicycle (issue 7).
+
+For each reference: the sound LPV embedding of the error (:func:`icmpc.models.tracking_model`:
+four corner systems and the remainder box W), the robust LQR invariant set Omega and the
+inner-approximated robust C_N (:func:`icmpc.control.design_tracking_ic`), Algorithm 1 with
+robust vertex control, and a closed loop from ``start_gauge`` times the vertex of C_N that is
+farthest out of Omega (so that c starts well above 0)."""
+
+from __future__ import annotations
+
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from .. import figures
+from ..control import InterpolationControl, design_tracking_ic
+from ..errors import IcmpcError
+from ..metrics import settling_time, timing
+from ..models import pose_from_error, reference_range, tracking_model
+from ..params import checked
+from ..record import ROBOT_FRAME_LABELS, record
+from ..references import Circle, FigureEight, Reference, StraightLine
+from ..simulate import Trajectory, simulate_tracking
+from .common import (
+    ParameterError,
+    SectionResult,
+    pad_last,
+    section_paths,
+    set_record,
+    write_json,
+    write_trajectory_csv,
+)
+
+NAME = "ic_tracking"
+NOTEBOOK = "notebooks/07_ic_tracking.ipynb"
+REFERENCES = ("line", "circle", "figure_eight")
+TITLES = {"line": "straight line", "circle": "circle", "figure_eight": "figure eight"}
+
+
+def validate(p: dict[str, Any]) -> dict[str, Any]:
+    """Checked, typed parameters (schema :class:`icmpc.params.ICTracking`)."""
+    return checked(NAME, p)
+
+
+def _reference(name: str, r: dict[str, Any]) -> Reference:
+    if name == "line":
+        return StraightLine(speed=r["speed"])
+    if name == "circle":
+        return Circle(radius=r["radius"], speed=r["speed"])
+    return FigureEight(size=r["size"], period=r["period"])
+
+
+def _columns(traj: Trajectory) -> dict[str, np.ndarray]:
+    assert traj.reference is not None and traj.c is not None
+    cols: dict[str, np.ndarray] = {"step": np.arange(len(traj.t)), "t": traj.t}
+    for i in range(3):
+        cols[f"e{i + 1}"] = traj.error[:, i]
+    cols["v"] = pad_last(traj.u[:, 0])
+    cols["omega"] = pad_last(traj.u[:, 1])
+    cols["c"] = pad_last(traj.c)
+    for i, k in enumerate(("x", "y", "theta")):
+        cols[k] = traj.state[:, i]
+    for i, k in enumerate(("x_ref", "y_ref", "theta_ref")):
+        cols[k] = traj.reference[:, i]
+    return cols
+
+
+def run(params: dict[str, Any], out_dir: str | Path = ".") -> SectionResult:
+    q = validate(params)
+    res_dir, fig_dir, rrd = section_paths(out_dir, NAME)
+    rec_dir = rrd.with_suffix("")  # recordings/ic_tracking/<reference>.rrd
+    files: list[Path] = []
+    metrics: dict[str, Any] = {}
+    sets_out: dict[str, Any] = {}
+    trajs: dict[str, Trajectory] = {}
+    timings: dict[str, Any] = {}
+    runs: dict[str, tuple[Any, Any, Trajectory]] = {}
+    for name in REFERENCES:  # every design and closed loop first: nothing is written on failure
+        r = q[name]
+        ref = _reference(name, r)
+        rr = reference_range(ref)
+        d_ = float(r["omega_delta"])
+        try:
+            model = tracking_model(
+                rr,
+                dt=q["dt"],
+                e_max=np.asarray(r["e_max"], dtype=float),
+                v_bounds=(float(q["v_bounds"][0]), float(q["v_bounds"][1])),
+                omega_bounds=(rr.omega_min - d_, rr.omega_max + d_),
+            )
+            design = design_tracking_ic(model, q["N"], q["Q"], q["R"], q["directions"])
+        except IcmpcError as e:  # an infeasible design for these parameters: one line
+            raise ParameterError(
+                f"{name}: no tracking IC design for these parameters: {e}"
+            ) from None
+        ic = InterpolationControl.from_design(design)
+        # the start: the vertex of C_N farthest out of Omega (in Omega's gauge), scaled
+        V = design.C_N.vertices
+        Fo, go, _ = design.Omega._normalized
+        far = V[int(np.argmax(np.max(V @ (Fo / go[:, None]).T, axis=1)))]
+        e0 = q["start_gauge"] * far
+        traj = simulate_tracking(
+            ic, ref, pose_from_error(ref.sample(0.0).pose[0], e0), q["steps"], q["dt"], model=model
+        )
+        runs[name] = (model, design, traj)
+    for name in REFERENCES:
+        model, design, traj = runs[name]
+        ref = _reference(name, q[name])
+        rr = model.reference
+        trajs[name] = traj
+        assert traj.c is not None
+        E, u = traj.error, traj.u
+        ref_in = np.array(
+            [ref.sample(k * q["dt"]).inputs[0] for k in range(traj.steps)]
+        )  # (v_r, omega_r) per step
+        u_tr = np.column_stack(
+            [ref_in[:, 0] * np.cos(E[:-1, 2]) - u[:, 0], ref_in[:, 1] - u[:, 1]]
+        )  # the transformed inputs the IC chose
+        Qd, Rd = np.diag(q["Q"]), np.diag(q["R"])
+        full = np.linalg.norm(E, axis=1)
+        c0 = np.flatnonzero(traj.c <= 0.0)
+        w0, w1 = model.omega_bounds
+        metrics[name] = {
+            "steps": traj.steps,
+            "tracking_cost": float(
+                np.einsum("ki,ij,kj->", E[:-1], Qd, E[:-1])
+                + np.einsum("ki,ij,kj->", u_tr, Rd, u_tr)
+            ),
+            "final_error": float(full[-1]),
+            "max_error": float(full.max()),
+            "settling_time": settling_time(traj.t, E),
+            "state_margin": float(np.min(model.e_max - np.abs(E))),
+            "input_margin_v": float(
+                min(np.min(u[:, 0] - model.v_bounds[0]), np.min(model.v_bounds[1] - u[:, 0]))
+            ),
+            "input_margin_omega": float(min(np.min(u[:, 1] - w0), np.min(w1 - u[:, 1]))),
+            "c_initial": float(traj.c[0]),
+            "step_c_zero": int(c0[0]) if c0.size else -1,
+            "c_nonincreasing": bool(np.all(np.diff(traj.c) <= 1e-9)),
+            "volume_omega": float(design.Omega.volume),
+            "volume_cn": float(design.C_N.volume),
+            "volume_box": float(np.prod(2 * model.e_max)),
+            "facets_cn": int(design.C_N.F.shape[0]),
+            "vertices_cn": int(design.C_N.vertices.shape[0]),
+            "w_max": model.w_max.tolist(),
+            "omega_bounds": [w0, w1],
+        }
+        sets_out[name] = {
+            "reference_range": {
+                "v_min": rr.v_min,
+                "v_max": rr.v_max,
+                "omega_min": rr.omega_min,
+                "omega_max": rr.omega_max,
+                "dv_max": rr.dv_max,
+                "domega_max": rr.domega_max,
+            },
+            "A": [a.tolist() for a in model.A],
+            "B": [b.tolist() for b in model.B],
+            "K": design.K.tolist(),
+            "w_max": model.w_max.tolist(),
+            "sets": {
+                "X": set_record(model.X),
+                "U": set_record(model.U),
+                "Omega": set_record(design.Omega),
+                "C_N": set_record(design.C_N),
+            },
+        }
+        timings[name] = timing(traj)
+        files.append(write_trajectory_csv(res_dir / f"{name}.csv", _columns(traj)))
+        title = f"tracking IC: {TITLES[name]}"
+        files += figures.save(
+            figures.tracking_plane(traj, title=title), fig_dir, f"{name}_plane", NOTEBOOK
+        )
+        files += figures.save(
+            figures.tracking_ic(traj, model.v_bounds, model.omega_bounds, title=title),
+            fig_dir,
+            f"{name}_errors",
+            NOTEBOOK,
+        )
+        proj = {
+            "X": model.X.project([0, 1]),
+            "C_N": design.C_N.project([0, 1]),
+            "Omega": design.Omega.project([0, 1]),
+        }
+        about = (
+            f"**Tracking IC, {TITLES[name]}**: robust IC (Algorithm 1, robust vertex control) on "
+            f"the robot-frame error (e1 along-track, e2 lateral, e3 heading), N = {q['N']}, "
+            f"{traj.steps} steps of {q['dt']:g} s. Phase plane: e1 against e2 with the "
+            "projections of X, C_N and Omega on (e1, e2). Series: errors, inputs v and omega "
+            "with their bounds, the coefficient c (never increases), the solve time."
+        )
+        files.append(
+            record(
+                rec_dir / f"{name}.rrd",
+                f"{NAME}_{name}",
+                traj,
+                proj,
+                title=title,
+                params=params,
+                input_bounds=(
+                    np.array([model.v_bounds[0], w0]),
+                    np.array([model.v_bounds[1], w1]),
+                ),
+                about=about,
+                error_labels=ROBOT_FRAME_LABELS,
+            )
+        )
+    files.append(write_json(res_dir / "metrics.json", metrics))
+    files.append(write_json(res_dir / "sets.json", sets_out))
+    files.append(write_json(res_dir / "timing.json", timings, rounded=False))
+    return SectionResult(
+        NAME, params, trajs["line"], {}, metrics, files, extra={"trajectories": trajs}
+    )
