@@ -1,0 +1,124 @@
+"""Grids of closed loops (region-of-attraction maps) on ``dask.distributed``.
+
+A sweep runs one *task* per start: a picklable callable ``task(start) -> dict`` that builds
+its own controller (or resets it) and returns plain numbers, so that a start's outcome never
+depends on the starts before it, nor on the worker it ran on. Starts are sent in chunks; the
+results come back in the order of the starts, whatever the number of workers and the order in
+which the chunks finish (byte-identical results files with 1 worker or several).
+
+By default a :class:`distributed.LocalCluster` on all cores is started (one single-threaded
+worker process per core, bound to 127.0.0.1, the dashboard on a free local port) and closed
+afterwards; ``scheduler="tcp://host:8786"`` uses an existing cluster instead. Progress (closed
+loops done, and the dashboard's address) is printed to stderr on long sweeps.
+"""
+
+from __future__ import annotations
+
+import itertools
+import logging
+import os
+import sys
+import time
+from collections.abc import Callable, Sequence
+from typing import Any
+
+import numpy as np
+from numpy.typing import ArrayLike, NDArray
+
+from .errors import DimensionError, SolverError
+
+__all__ = ["run_sweep"]
+
+Array = NDArray[np.float64]
+Task = Callable[[Array], dict[str, Any]]
+
+
+def _run_chunk(task: Task, starts: Array) -> list[dict[str, Any]]:
+    return [task(np.array(s, dtype=float)) for s in starts]
+
+
+def run_sweep(
+    task: Task,
+    starts: ArrayLike,
+    *,
+    scheduler: str | None = None,
+    n_workers: int | None = None,
+    chunk: int = 32,
+    progress: bool = True,
+    label: str = "sweep",
+) -> list[dict[str, Any]]:
+    """Run ``task`` on every row of ``starts`` on a Dask cluster; results in start order.
+
+    Parameters
+    ----------
+    task
+        A picklable callable, one start (a float array) -> a dict of plain values. It must
+        not keep state between calls (build a fresh controller per start).
+    starts
+        Shape (K, n): one start per row.
+    scheduler
+        Address of an existing Dask scheduler (``tcp://host:8786``); None starts a
+        LocalCluster for this sweep.
+    n_workers
+        Workers of the LocalCluster (default: all cores).
+    chunk
+        Starts per Dask task.
+    progress
+        Print progress to stderr (every 2 s, and the dashboard's address).
+    """
+    S = np.asarray(starts, dtype=float)
+    if S.ndim != 2 or S.shape[0] == 0 or not np.all(np.isfinite(S)):
+        raise DimensionError(
+            f"run_sweep: starts must be a non-empty (K, n) array of finite numbers, got shape "
+            f"{S.shape}"
+        )
+    if isinstance(chunk, bool) or int(chunk) != chunk or chunk < 1:
+        raise DimensionError(f"run_sweep: chunk must be a positive integer, got {chunk!r}")
+    if n_workers is not None and (isinstance(n_workers, bool) or int(n_workers) < 1):
+        raise DimensionError(f"run_sweep: n_workers must be a positive integer, got {n_workers!r}")
+    from distributed import Client, LocalCluster, as_completed
+
+    cluster = None
+    try:
+        if scheduler is None:
+            cluster = LocalCluster(
+                n_workers=int(n_workers or os.cpu_count() or 1),
+                threads_per_worker=1,
+                processes=True,
+                host="127.0.0.1",
+                dashboard_address="127.0.0.1:0",
+                silence_logs=logging.ERROR,
+            )
+            client = Client(cluster)
+        else:
+            client = Client(scheduler, timeout=10)
+    except OSError as e:
+        where = scheduler or "a LocalCluster"
+        raise SolverError(f"run_sweep: could not reach {where}: {e}") from e
+    try:
+        bounds = [*range(0, S.shape[0], int(chunk)), S.shape[0]]
+        pieces = [S[a:b] for a, b in itertools.pairwise(bounds)]
+        if progress:
+            print(
+                f"{label}: {S.shape[0]} closed loops in {len(pieces)} tasks on "
+                f"{len(client.scheduler_info()['workers'])} workers (dashboard: "
+                f"{client.dashboard_link})",
+                file=sys.stderr,
+                flush=True,
+            )
+        futures = client.map(_run_chunk, [task] * len(pieces), pieces, pure=False)
+        index = {f.key: i for i, f in enumerate(futures)}
+        out: list[Sequence[dict[str, Any]] | None] = [None] * len(pieces)
+        done, t_last = 0, time.monotonic()
+        for fut in as_completed(futures):
+            i = index[fut.key]
+            out[i] = fut.result()
+            done += len(pieces[i])
+            if progress and (time.monotonic() - t_last > 2.0 or done == S.shape[0]):
+                print(f"{label}: {done}/{S.shape[0]} closed loops", file=sys.stderr, flush=True)
+                t_last = time.monotonic()
+        return [r for piece in out if piece is not None for r in piece]
+    finally:
+        client.close()
+        if cluster is not None:
+            cluster.close()
