@@ -7,7 +7,7 @@ stages:
     cmd: .venv/bin/python -m icmpc notebook nominal_ic --out .
     deps: [notebooks/01_nominal_ic.ipynb, lib/icmpc]
     params: [shared, nominal_ic]
-    outs: [results/nominal_ic/trajectory.csv, figures/nominal_ic, recordings/nominal_ic.rrd, results/nominal_ic/sets.json, results/nominal_ic/timing.json, build/notebooks/01_nominal_ic.ipynb]
+    outs: [results/nominal_ic/trajectory.csv, figures/nominal_ic, recordings/nominal_ic.rrd, results/nominal_ic/sets.json, results/nominal_ic/timing.json, results/nominal_ic/explicit_ic.json, results/nominal_ic/explicit_ic.h, build/notebooks/01_nominal_ic.ipynb]
     metrics: [results/nominal_ic/metrics.json]
   robust_ic:
     cmd: .venv/bin/python -m icmpc notebook robust_ic --out .

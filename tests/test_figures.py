@@ -85,6 +85,9 @@ def _make(name: str) -> object:
         return figures.tracking_errors(tr, "t", np.array([0.0, -1.5]), np.array([2.0, 1.5]))
     if name == "variants":
         return figures.variants({"lifted": ic, "Minkowski": ic}, u_max=1.0)
+    if name == "partition":
+        tri = [np.array([[0, 0], [4, 0], [0, 2.0]]), np.array([[4, 0], [0, 2.0], [4, 2.0]])]
+        return figures.partition(tri, _sets()["Omega"], _sets()["C_N"])
     if name.endswith("_plane"):  # the tracking IC's paths (line_plane, circle_plane, ...)
         return figures.tracking_plane(tr, title="t")
     if name.endswith("_errors"):  # the tracking IC (line_errors, circle_errors, ...)

@@ -9,7 +9,7 @@ in ``report/sections/*.tex``."""
 
 from __future__ import annotations
 
-from collections.abc import Mapping
+from collections.abc import Mapping, Sequence
 from pathlib import Path
 from typing import Any
 
@@ -310,6 +310,31 @@ def tracking_errors(
     if title:
         ax[0].set_title(title)
     fig.align_ylabels(ax)
+    return fig
+
+
+def partition(
+    regions: Sequence[np.ndarray], Omega: Polytope, C_N: Polytope, title: str = ""
+) -> Figure:
+    """Explicit IC (Algorithm 1's output): the simplicial regions of C_N \\ Omega, each with
+    its own affine law, coloured by region, and Omega (u = K x) in grey."""
+    fig, ax = plt.subplots(figsize=(HALF_WIDTH, 3.3))
+    cmap = plt.get_cmap("tab20")
+    for k, V in enumerate(regions):
+        ax.fill(V[:, 0], V[:, 1], color=cmap(k % 20), lw=0.3, ec="white", alpha=0.9)
+    O = _closed(Omega.vertices)
+    ax.fill(O[:, 0], O[:, 1], color="0.75", ec="k", lw=0.6, label=r"$\Omega_{max}$: $u = Kx$")
+    C = _closed(C_N.vertices)
+    ax.plot(C[:, 0], C[:, 1], color="k", lw=0.8, label="$C_N$")
+    ax.set_xlabel("$x_1 = y$ [m]")
+    ax.set_ylabel(r"$x_2 = \theta$ [rad]")
+    ax.legend(
+        loc="upper center",
+        bbox_to_anchor=(0.5, -0.2),
+        ncol=2,
+        title=f"{len(regions)} regions, one affine law each",
+    )
+    ax.set_title(title or "explicit IC: the partition of $C_N$")
     return fig
 
 

@@ -54,6 +54,7 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 from scipy.spatial import ConvexHull, QhullError
 
+from .._io import atomic_write_text
 from ..errors import IcmpcError
 from ..polytope import Polytope
 from .base import ICResult, check_state
@@ -199,6 +200,11 @@ class ExplicitInterpolationControl:
         return _Partition(simp, facet_of, Ef, ef, T, L, lc, a, b, counts == 1)
 
     # ------------------------------------------------------------------ online
+    def regions(self) -> list[Array]:
+        """The vertices (x-space) of each simplicial region of C_N \\ Omega."""
+        P = np.vstack([self.C_N.vertices, self.Omega.vertices])
+        return [P[s] for s in self._part.simplices]
+
     @property
     def n_regions(self) -> int:
         """Number of simplicial regions of :math:`C_N \\setminus \\Omega` (plus Omega)."""
@@ -295,7 +301,7 @@ class ExplicitInterpolationControl:
     def to_json(self, path: str | Path) -> int:
         """Write the partition and laws to JSON; returns the number of bytes."""
         text = json.dumps(self.to_dict(), indent=1) + "\n"
-        Path(path).write_text(text)
+        atomic_write_text(path, text)
         return len(text.encode())
 
     def to_c_header(self, path: str | Path, name: str = "icmpc_eic") -> int:
@@ -325,5 +331,5 @@ class ExplicitInterpolationControl:
             + arr("L", p.L[:, : self.m])
             + arr("l", p.l[:, : self.m])
         )
-        Path(path).write_text(text)
+        atomic_write_text(path, text)
         return len(text.encode())

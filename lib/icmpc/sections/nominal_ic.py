@@ -5,13 +5,14 @@ from __future__ import annotations
 from pathlib import Path
 from typing import Any
 
-from ..control import InterpolationControl, design_ic
+from .. import figures
+from ..control import ExplicitInterpolationControl, InterpolationControl, design_ic
 from ..models import seed_constraints, straight_line_error_model
 from ..params import checked
 from ..sets import max_controlled_invariant_set
 from ..simulate import simulate_linear
 from ._ic import ic_outputs
-from .common import SectionResult
+from .common import SectionResult, section_paths
 
 NAME = "nominal_ic"
 NOTEBOOK = "notebooks/01_nominal_ic.ipynb"
@@ -53,7 +54,22 @@ def run(params: dict[str, Any], out_dir: str | Path = ".") -> SectionResult:
     traj = simulate_linear(ctrl, A, B, q["x0"], q["steps"], dt=q["dt"])
     model = {"A": [A.tolist()], "B": [B.tolist()]}
     title = "Nominal IC (Algorithm 1)"
-    return ic_outputs(
+    # Algorithm 1's own output: the partition of C_N and its affine laws (explicit IC)
+    ex = ExplicitInterpolationControl.from_design(d)
+    res_dir, fig_dir, _ = section_paths(out_dir, NAME)
+    res_dir.mkdir(parents=True, exist_ok=True)
+    explicit = {
+        "explicit_regions": ex.n_regions,
+        "explicit_json_bytes": ex.to_json(res_dir / "explicit_ic.json"),
+        "explicit_header_bytes": ex.to_c_header(res_dir / "explicit_ic.h"),
+    }
+    part = figures.save(
+        figures.partition(ex.regions(), d.Omega, d.C_N, title="Nominal IC: explicit partition"),
+        fig_dir,
+        "partition",
+        NOTEBOOK,
+    )
+    result = ic_outputs(
         NAME,
         NOTEBOOK,
         params,
@@ -65,5 +81,7 @@ def run(params: dict[str, Any], out_dir: str | Path = ".") -> SectionResult:
         out_dir,
         title,
         model,
-        x0_feasibility(q),
+        {**x0_feasibility(q), **explicit},
     )
+    result.files.extend([res_dir / "explicit_ic.json", res_dir / "explicit_ic.h", *part])
+    return result
