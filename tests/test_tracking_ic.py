@@ -117,3 +117,24 @@ def test_start_outside_cn_raises_with_gauge(setup):
         pytest.skip("this corner is inside C_N")
     with pytest.raises(InfeasibleError, match=r"gauge is \d"):
         simulate_tracking(ic, ref, _pose_from_error(ref, e0), 5, m.dt, model=m)
+
+
+def test_freeze_option_runs_and_is_never_needed_inside_cn(setup):
+    """The robust IC keeps the error in C_N, so on_infeasible='freeze' never holds the
+    reference and gives the same run as the default."""
+    _, ref, m, d = setup
+    e0 = 0.95 * d.C_N.vertices[0]
+    runs = [
+        simulate_tracking(
+            InterpolationControl.from_design(d),
+            ref,
+            _pose_from_error(ref, e0),
+            60,
+            m.dt,
+            model=m,
+            on_infeasible=mode,
+        )
+        for mode in ("raise", "freeze")
+    ]
+    assert runs[1].frozen is not None and not runs[1].frozen.any()
+    np.testing.assert_array_equal(runs[0].state, runs[1].state)
