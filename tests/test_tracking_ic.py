@@ -138,3 +138,60 @@ def test_freeze_option_runs_and_is_never_needed_inside_cn(setup):
     ]
     assert runs[1].frozen is not None and not runs[1].frozen.any()
     np.testing.assert_array_equal(runs[0].state, runs[1].state)
+
+
+def test_lp_ic_accepts_every_vertex_of_its_cn(setup):
+    """Regression (independent review): HiGHS' status 'Unknown' on a boundary LP used to
+    escape as SolverError; every vertex of C_N (and just inside it) must be accepted."""
+    _, _, m, d = setup
+    lo, hi = m.U.vertices.min(axis=0), m.U.vertices.max(axis=0)
+    for solver in ("daqp", "highs"):
+        ic = InterpolationControl.from_design(d, solver=solver)
+        for v in d.C_N.vertices:
+            for x in (v, v * (1 - 1e-12)):
+                r = ic.control(x)
+                assert np.all(r.u >= lo - 1e-12) and np.all(r.u <= hi + 1e-12)
+                assert 0.0 <= r.c <= 1.0
+
+
+def test_explicit_ic_locates_the_simplex_near_region_edges(setup):
+    """Regression (independent review): the region of x used to be chosen by qhull's merged
+    facet equations, so that near edges the law was extrapolated from a simplex that does not
+    hold x (a barycentric of -960 and c growing by 2.9e-5). Near every edge of a sample of
+    simplices the chosen simplex must hold x, and the successor's c must not exceed c by more
+    than 1e-6: in 3-D the hull in R^4 is as exact as qhull's merging of nearly coplanar
+    facets (its planes are off by up to ~3e-7 near Omega), unlike the 2-D case (1e-9,
+    tests/test_explicit_ic.py)."""
+    from itertools import combinations, product
+
+    from icmpc.control import ExplicitInterpolationControl
+
+    _, _, m, d = setup
+    ex = ExplicitInterpolationControl.from_design(d)
+    p = ex._part
+    P = np.vstack([ex.C_N.vertices, ex.Omega.vertices])
+    F, g, _ = ex.C_N._normalized
+    corners = np.array(list(product((-1, 1), repeat=3))) * m.w_max
+    rng = np.random.default_rng(3)
+    worst_lam, worst_up = np.inf, -np.inf
+    for s in rng.choice(len(p.simplices), min(60, len(p.simplices)), replace=False):
+        Q = P[p.simplices[s]]
+        for a, b in combinations(range(4), 2):
+            for x in 0.5 * (Q[a] + Q[b]) + 1e-7 * rng.normal(size=(3, 3)):
+                if np.max(F @ x / g) > 1 or ex.region(x) < 0:
+                    continue
+                k = ex.region(x)
+                worst_lam = min(worst_lam, float((p.T[k] @ np.r_[x, 1.0]).min()))
+                r = ex.control(x)
+                for Ai, Bi in zip(d.A, d.B, strict=True):
+                    w = corners[rng.integers(len(corners))]
+                    worst_up = max(worst_up, ex.control(Ai @ x + Bi @ r.u + w).c - r.c)
+    assert worst_lam >= -1e-6, worst_lam  # the chosen simplex holds x (no extrapolation)
+    assert worst_up <= 1e-6, worst_up
+    x = np.array([0.9999798431934742, -0.9666438450584987, 0.34417279560179587])
+    if np.max(F @ x / g) <= 1:  # the reviewer's state (line design)
+        r = ex.control(x)
+        ups = [
+            ex.control(Ai @ x + Bi @ r.u + w).c - r.c for Ai, Bi in zip(d.A, d.B) for w in corners
+        ]
+        assert max(ups) <= 1e-6

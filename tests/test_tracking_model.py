@@ -121,7 +121,7 @@ def test_circle_range_is_exact_and_w_shrinks_with_dt(v, r, dt):
     m1 = tracking_model(rr, dt=dt, v_bounds=(0.0, 2.0), omega_bounds=(wm - 0.5, wm + 0.5))
     m2 = tracking_model(rr, dt=dt / 2, v_bounds=(0.0, 2.0), omega_bounds=(wm - 0.5, wm + 0.5))
     assert np.all(m2.w_max[:2] < m1.w_max[:2])  # the remainder is O(dt^2)
-    assert m1.w_max[2] == 0.0  # the heading step is exact for a constant turn rate
+    assert m1.w_max[2] <= 1e-11  # exact heading step (constant turn rate): rounding floor only
 
 
 @pytest.mark.parametrize(

@@ -576,14 +576,15 @@ def tracking_model(
     hstep = (phi[1] - phi[0]) + (phr[1] - phr[0] if nr > 1 else 0.0)
     pad = L * hstep / 2
     w_ref_p = dt * dt * r.dv_max / 2 + r.v_max * dt**3 * r.domega_max / 6
+    # plus a floor for the plant's own rounding (the heading step is exact only in exact
+    # arithmetic: about 1e-15 here), which also keeps W full-dimensional
     w_max = np.array(
         [
             float(g1.max()) + pad + w_ref_p,
             float(g2.max()) + pad + w_ref_p,
             dt * dt * r.domega_max / 2,
         ]
-    )
-    # a box; flat (e3 exact) for constant (v_r, omega_r), which the polytope core handles
+    ) + 1e-12 * float(np.max(em))
     W = Polytope(np.vstack([np.eye(3), -np.eye(3)]), np.concatenate([w_max, w_max]))
     return TrackingModel(
         dt=float(dt),

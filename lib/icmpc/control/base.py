@@ -229,6 +229,8 @@ class StepLP:
             hs.setOptionValue(opt, 1e-10)
         try:
             res = solve_lp(self.c, self.G, h, lb=self.lb, ub=self.ub)
+        except SolverError:  # e.g. HiGHS' status "Unknown" on a degenerate boundary LP
+            return np.zeros(self._nb), -3
         finally:
             for opt in _TIGHT:
                 hs.setOptionValue(opt, 1e-7)

@@ -35,12 +35,17 @@ vertices; over the projected simplex, the barycentric coordinates
 with the vertex values :math:`u_v(v_i)` of vertex control (App. B). This is a valid IC
 input everywhere (a vertex control on a triangulation of :math:`C_N` with the same vertex
 values, interpolated with u = K x on :math:`\Omega`), so the successor's c does not exceed
-c; where the LP's optimal split is unique it is the LP's input (the facets of H that are not
-simplices are exactly where the split is not unique).
+c. In 2-D, where the split is unique (the facets of H that are not simplices are exactly
+where it is not), it is the LP's input: vertex control's cones are then the facets' own
+edges. In 3-D and up, qhull's triangulation of a facet of :math:`C_N` with more than n
+vertices may differ from vertex control's (Delaunay), and u is then another valid IC input,
+not the LP's (c is the same).
 
-Online. Inside :math:`\Omega`, u = K x. Else the facet of largest :math:`a_j^T x + b_j`
-(one matrix-vector product, which also gives the gauge of x in :math:`C_N`), a barycentric
-test among that facet's simplices, and one affine evaluation.
+Online. One matrix-vector product gives the gauge of x in :math:`C_N` and the plane
+:math:`a_s^T x + b_s` of every simplex; :math:`c^* = 0` (inside :math:`\Omega`) gives
+u = K x; else the simplex of the largest plane, confirmed by its barycentric coordinates (the
+nearly coplanar facets that qhull merges are searched when it is not), and one affine
+evaluation.
 """
 
 from __future__ import annotations
@@ -64,6 +69,11 @@ from .vertex import VertexControl, _outside
 __all__ = ["ExplicitInterpolationControl"]
 
 Array = NDArray[np.float64]
+
+#: c* at most this is c* = 0 (x in Omega, u = K x)
+OMEGA_TOL = 1e-12
+#: a barycentric coordinate above -BARY_TOL counts as inside the simplex
+BARY_TOL = 1e-9
 
 
 @dataclass(frozen=True)
@@ -116,16 +126,14 @@ class ExplicitInterpolationControl:
         self._part = self._build(V, Uv, O)
         p = self._part
         # one product gives the gauge rows and the facet functions: [F_N/g_N; E] x + [0; e]
-        self._M = np.vstack([self._FgN, p.E])
-        self._off = np.concatenate([np.zeros(self._FgN.shape[0]), p.e])
+        # one product gives the gauge rows and every simplex's own plane c = a_s x + b_s:
+        # [F_N/g_N; a] x + [0; b] (the simplices' planes, not qhull's facet equations: qhull
+        # merges nearly coplanar facets, whose planes then differ by up to ~1e-6)
+        self._M = np.vstack([self._FgN, p.a])
+        self._off = np.concatenate([np.zeros(self._FgN.shape[0]), p.b])
         self._nF = self._FgN.shape[0]
-        self._by_facet = [np.flatnonzero(p.facet_of == j) for j in range(p.E.shape[0])]
         self._gmax = 1.0 + tol
         self._shape = (n,)
-        # the simplex of each facet when it is the facet's only one (-1: test barycentrics)
-        self._single = np.array(
-            [int(c[0]) if c.size == 1 else -1 for c in self._by_facet], dtype=np.int64
-        ).tolist()
         self._Tx = np.ascontiguousarray(p.T[:, :, :n])
         self._Tc = np.ascontiguousarray(p.T[:, :, n])
 
@@ -212,15 +220,27 @@ class ExplicitInterpolationControl:
 
     def region(self, x: Array) -> int:
         """The simplex that holds x (-1 inside Omega)."""
-        if (self._Fo @ x <= self._go_tol).all():
+        s = self._M @ x + self._off
+        f = s[self._nF :]
+        if float(f.max()) <= OMEGA_TOL:
             return -1
-        s = self._M @ x
-        j = int(np.argmax(s[self._nF :] + self._part.e))
-        cands = self._by_facet[j]
-        if cands.size == 1:
-            return int(cands[0])
-        lam = np.einsum("sij,j->si", self._Tx[cands], x) + self._Tc[cands]
-        return int(cands[int(np.argmax(lam.min(axis=1)))])
+        return self._locate(x, f)
+
+    def _locate(self, x: Array, f: Array) -> int:
+        """The simplex of x: the plane of largest value, checked by its barycentric
+        coordinates; if x is not in it (nearly coplanar planes), the best of the planes
+        within 1e-7 of the largest, then of all simplices (largest smallest coordinate)."""
+        k = int(f.argmax())
+        lam = self._Tx[k] @ x + self._Tc[k]
+        if float(lam.min()) >= -BARY_TOL:
+            return k
+        near = np.flatnonzero(f >= f[k] - 1e-7)
+        for cands in (near, np.arange(f.shape[0])):
+            lam_c = np.einsum("sij,j->si", self._Tx[cands], x) + self._Tc[cands]
+            best = int(np.argmax(lam_c.min(axis=1)))
+            if float(lam_c[best].min()) >= -BARY_TOL or cands.shape[0] == f.shape[0]:
+                return int(cands[best])
+        return k  # pragma: no cover - the loop always returns
 
     def control(self, x: ArrayLike) -> ICResult:
         r"""The explicit IC input at x; raises InfeasibleError outside C_N (gauge given).
@@ -242,9 +262,8 @@ class ExplicitInterpolationControl:
             x_ = check_state(x_, self.n, "ExplicitInterpolationControl")  # NaN or inf
             raise _outside(x_, float(gam), "C_N")
         f = s[nF:]
-        j = int(f.argmax())
-        c = float(f[j])
-        if c <= self.tol:  # c* = 0: x in Omega
+        k = -1 if float(f.max()) <= OMEGA_TOL else self._locate(x_, f)
+        if k < 0 or float(f[k]) <= OMEGA_TOL:  # c* = 0: x in Omega
             return ICResult(
                 u=self.inputs.admissible(self.K @ x_),
                 solve_time=time.perf_counter() - t0,
@@ -252,11 +271,7 @@ class ExplicitInterpolationControl:
                 r_v=0.0 * x_,
                 r_o=x_.copy(),
             )
-        k = self._single[j]
-        if k < 0:
-            cands = self._by_facet[j]
-            lam = np.einsum("sij,j->si", self._Tx[cands], x_) + self._Tc[cands]
-            k = int(cands[int(np.argmax(lam.min(axis=1)))])
+        c = float(f[k])
         p = self._part
         y = p.L[k] @ x_
         y += p.l[k]

@@ -11,13 +11,14 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from .._lp import solve_lp
-from ..errors import DimensionError
+from ..errors import DimensionError, IcmpcError, SolverError
 from ..models import TrackingModel
 from ..polytope import Polytope
 from ..sets import (
     LiftedSet,
     MatrixOrVertices,
     _system,
+    certify_invariance,
     controllable_set,
     inner_controllable_sets,
     lifted_controllable_set,
@@ -40,6 +41,9 @@ Array = NDArray[np.float64]
 #: the optimal face of an interpolation LP is widened by this much in c before the
 #: tie-break QP picks its unique point (the successor's c may exceed c* by at most this)
 TIE_DELTA = 1e-10
+#: x is in Omega (u = K x, c = 0) when its gauge there is at most 1 + OMEGA_TOL: tighter than
+#: the 1e-9 acceptance of C_N, so that c is the LP's wherever it is above ~1e-12
+OMEGA_TOL = 1e-12
 
 
 @dataclass(frozen=True)
@@ -82,6 +86,15 @@ def design_tracking_ic(
     Bm = sum(model.B) / len(model.B)
     K = dlqr(Am, Bm, Q_, R_)
     Omega = lqr_invariant_set(model.A, model.B, K, model.X, model.U, model.W, model.D)
+    # the inner C_k keep Omega's vertices untightened: Omega must be robustly invariant to
+    # rounding, not only to the recursion's stopping tolerance
+    Acl = [Ai + Bi @ K for Ai, Bi in zip(model.A, model.B, strict=True)]
+    cert = certify_invariance(Omega, Acl, W=model.W, D=model.D)
+    if cert.violation > 1e-9:
+        raise IcmpcError(
+            f"the robust Omega of u = K x is not invariant to 1e-9 (violation "
+            f"{cert.violation:.3g} at {cert.vertex}): tighten the set recursion's tol"
+        )
     C = inner_controllable_sets(
         model.A, model.B, model.X, model.U, Omega, N, model.W, model.D, directions
     )
@@ -185,7 +198,7 @@ class InterpolationControl:
         self._lp = StepLP(c, G, lb, ub, solver)
         self._h = np.zeros(G.shape[0])  # right-hand side: [0; g_o - F_o x], tail filled per step
         self._h_tail = self._h[FN.shape[0] :]
-        self._go_tol = go * (1.0 + tol)  # x in Omega: gauge <= 1 + tol (relative)
+        self._go_tol = go * (1.0 + OMEGA_TOL)  # x in Omega: gauge <= 1 + 1e-12 (relative)
         # the tie-break QP in r_v alone, c fixed (see _split)
         self._G_r, self._G_c = G[:, :n], G[:, n]
         self._qp = StepQP(np.eye(n), self._G_r)
@@ -384,7 +397,10 @@ class ImprovedInterpolationControl:
         nv = self.N * self.m
         cst = np.zeros(nv + 1)
         cst[-1] = 1.0
-        res = solve_lp(cst, np.hstack([FN[:, self.n :], -gN[:, None]]), -FN[:, : self.n] @ x)
+        try:
+            res = solve_lp(cst, np.hstack([FN[:, self.n :], -gN[:, None]]), -FN[:, : self.n] @ x)
+        except SolverError:
+            return float("inf"), np.zeros(nv)
         if res.status != "optimal" or res.x is None:
             return float("inf"), np.zeros(nv)
         return float(res.fun), res.x[:nv]
@@ -399,7 +415,7 @@ class ImprovedInterpolationControl:
         t0 = time.perf_counter()
         x_ = check_state(x, self.n, "ImprovedInterpolationControl")
         Fox = self._Fo @ x_
-        if np.all(Fox <= self._go * (1.0 + self.tol)):
+        if np.all(Fox <= self._go * (1.0 + OMEGA_TOL)):
             u = self.inputs.admissible(self.K @ x_)
             return ICResult(u=u, solve_time=time.perf_counter() - t0, c=0.0, r_v=0.0 * x_, r_o=x_)
         n, m, N = self.n, self.m, self.N
@@ -454,7 +470,10 @@ class ImprovedInterpolationControl:
         )
         cst = np.zeros(m + N * m + 1)
         cst[-1] = 1.0
-        res = solve_lp(cst, G, np.concatenate([-(FNx @ self._A @ x), gu]))
+        try:
+            res = solve_lp(cst, G, np.concatenate([-(FNx @ self._A @ x), gu]))
+        except SolverError:
+            return float("inf")
         return float(res.fun) if res.status == "optimal" else float("inf")
 
     def _boundary_point(self, x: Array, V: Array) -> Array:
@@ -474,8 +493,11 @@ class ImprovedInterpolationControl:
         )
         cst = np.zeros(m + N * m + 1)
         cst[-1] = 1.0
-        res = solve_lp(cst, G, np.concatenate([-(FNx @ self._A @ x), np.ones(Fu.shape[0])]))
-        zz = res.x if res.x is not None else np.zeros(m + N * m + 1)
+        try:
+            res = solve_lp(cst, G, np.concatenate([-(FNx @ self._A @ x), np.ones(Fu.shape[0])]))
+            zz = res.x if res.x is not None else np.zeros(m + N * m + 1)
+        except SolverError:
+            zz = np.zeros(m + N * m + 1)
         return np.concatenate([zz[:m], np.zeros(n), zz[m : m + N * m], [1.0]])
 
     def _tie_break(self, x: Array, h: Array, c_star: float, z_lp: Array) -> Array:

@@ -98,7 +98,7 @@ class VertexControl:
                 float(np.max((Ft @ (Ai @ v + Bi @ Uv[k]) + (g - gt)) / g))
                 for Ai, Bi in zip(As, Bs, strict=True)
             )
-        if np.max(lam) > 1 + 1e-7:
+        if np.max(lam) > 1 + 1e-9:  # a larger gauge could let c grow by as much
             k = int(np.argmax(lam))
             raise IcmpcError(
                 f"C_N is not controlled invariant: vertex {V[k]} cannot be kept inside "
