@@ -6,6 +6,7 @@ rounding of the publication, and the tests compare within that rounding.
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -97,4 +98,40 @@ def double_integrator_disturbed() -> Problem:
         "textbook double integrator",
         W=Polytope.from_box([-0.1, -0.1], [0.1, 0.1]),
         D=np.eye(2),
+    )
+
+
+def unicycle_tracking_stress(dt: float = 0.1) -> Problem:
+    r"""Robot-frame tracking error of a unicycle along a straight line at v_r = 1 (issue 7's
+    stress case of the set core): e = (e1 along-track, e2 lateral, e3 heading), two inputs.
+
+    Vertex systems :math:`A_i = I + dt [[0, w, 0], [-w, 0, s], [0, 0, 0]]` for the turn rate
+    w in {-0.5, 0.5} and s = v_r sin(e3)/e3 in {sin(1)/1, 1}, B = dt [[1, 0], [0, 0], [0, 1]]
+    (one B for all), X = {|e_i| <= 1}, U = {u1 in [-1, 0.54], u2 in [-0.5, 0.5]}.
+    ``published`` holds the LQR weights of the terminal set (Q = diag(1, 1, 0.5), R = 0.1 I,
+    designed on the w = 0, s = 1 system) and the facet counts of the robust C_1 .. C_5 measured
+    on the set core before it was made robust (issue 7: 112 / 214 / 370 / 630 / 1060; qhull
+    failed at k = 6)."""
+    As = []
+    for w in (-0.5, 0.5):
+        for s in (math.sin(1.0), 1.0):
+            As.append(np.eye(3) + dt * np.array([[0, w, 0], [-w, 0, s], [0, 0, 0]], dtype=float))
+    B = dt * np.array([[1.0, 0.0], [0.0, 0.0], [0.0, 1.0]])
+    X = Polytope.from_box(-np.ones(3), np.ones(3))
+    U = Polytope.from_box([-1.0, -0.5], [0.54, 0.5])
+    A0 = np.eye(3) + dt * np.array([[0, 0, 0], [0, 0, 1.0], [0, 0, 0]])
+    published = {
+        "A_design": A0,
+        "Q": np.diag([1.0, 1.0, 0.5]),
+        "R": 0.1 * np.eye(2),
+        "facets_main": [112, 214, 370, 630, 1060],
+    }
+    return Problem(
+        "unicycle tracking stress (robot frame, 3 states, 2 inputs)",
+        As,
+        [B] * 4,
+        X,
+        U,
+        "issue 7 (the set core must carry it)",
+        published=published,
     )

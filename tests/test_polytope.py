@@ -98,7 +98,7 @@ def test_dimension_error_is_value_error():
 
 def test_contains_shape_errors():
     P = Polytope.from_box([0, 0], [1, 1])
-    with pytest.raises(DimensionError, match=r"shape \(2,\)"):
+    with pytest.raises(DimensionError, match=r"length 2"):
         P.contains([0.5, 0.5, 0.5])
     with pytest.raises(DimensionError):
         P.intersect(Polytope.from_box([0], [1]))

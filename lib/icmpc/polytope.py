@@ -26,59 +26,90 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 from scipy.spatial import ConvexHull, HalfspaceIntersection, QhullError
 
+from ._check import as_float_array, positive_float, real_float, show
 from ._lp import solve_lp
-from .errors import DimensionError, EmptySetError, IcmpcError, UnboundedSetError
+from .errors import DimensionError, EmptySetError, IcmpcError, SolverError, UnboundedSetError
 
 __all__ = ["Polytope"]
 
 Array = NDArray[np.float64]
 
-#: distance below which two facets, or a point and a facet, count as the same
+#: relative distance (to the set's extent) below which two facets, or a point and a facet,
+#: count as the same
 GEOM_TOL = 1e-9
-#: a Chebyshev radius below this makes a polytope lower-dimensional (flat)
+#: a Chebyshev radius below this fraction of the set's extent makes it lower-dimensional (flat)
 FLAT_TOL = 1e-9
+#: a few units of rounding of a float64
+_EPS = 64 * float(np.finfo(float).eps)
 
 
-def _as_matrix(F: ArrayLike, name: str = "F") -> Array:
-    arr = np.array(F, dtype=float, copy=True)
-    if arr.ndim == 1:
+def _as_matrix(F: ArrayLike, name: str = "F", who: str = "Polytope") -> Array:
+    arr = as_float_array(who, name, F, "a nonempty 2-D array of numbers (rows x dims)")
+    if arr.ndim == 1 and arr.size:
         arr = arr.reshape(1, -1)
     if arr.ndim != 2 or arr.shape[0] == 0 or arr.shape[1] == 0:
         raise DimensionError(
-            f"{name} must be a nonempty 2-D array (rows x dims), got shape {np.shape(F)}"
+            f"{who}: {name} must be a nonempty 2-D array (rows x dims), got shape {np.shape(F)}"
         )
     if not np.all(np.isfinite(arr)):
         raise DimensionError(
-            f"{name} holds NaN or inf (shape {arr.shape}); all entries must be finite"
+            f"{who}: {name} holds NaN or inf (shape {arr.shape}); all entries must be finite"
         )
     return arr
 
 
-def _as_vector(g: ArrayLike, name: str = "g") -> Array:
-    arr = np.array(g, dtype=float, copy=True).reshape(-1)
+def _as_vector(g: ArrayLike, name: str = "g", who: str = "Polytope") -> Array:
+    arr = as_float_array(who, name, g, "a nonempty vector of numbers").reshape(-1)
     if arr.size == 0:
-        raise DimensionError(f"{name} must be a nonempty vector, got shape {np.shape(g)}")
+        raise DimensionError(f"{who}: {name} must be a nonempty vector, got shape {np.shape(g)}")
     if not np.all(np.isfinite(arr)):
-        raise DimensionError(f"{name} holds NaN or inf; all entries must be finite")
+        raise DimensionError(f"{who}: {name} holds NaN or inf; all entries must be finite")
     return arr
 
 
 def _normalize(F: Array, g: Array) -> tuple[Array, Array, bool]:
     """Unit-norm rows; zero rows dropped. Returns (F, g, infeasible) where ``infeasible``
-    flags a zero row with g < 0 (``0 <= g`` false)."""
-    norms = np.linalg.norm(F, axis=1)
-    zero = norms <= 1e-14
-    infeasible = bool(np.any(g[zero] < -GEOM_TOL))
+    flags a zero row with g < 0 (``0 <= g`` false).
+
+    Scale-invariant: a row scaled by any positive factor (1e-300 or 1e300) gives the same
+    normalized row. Norms are taken after dividing by the row's largest entry, so they neither
+    overflow nor underflow; only an exactly zero row counts as zero (rows that are zero up to
+    rounding are cleaned where they are computed, relative to the data they come from). A row
+    whose normalized offset overflows is a halfspace beyond the float range: dropped when its
+    offset is positive (it holds everywhere), infeasible when negative."""
+    mx = np.max(np.abs(F), axis=1) if F.shape[0] else np.zeros(0)
+    zero = mx == 0.0
+    gscale = float(np.max(np.abs(g))) if g.size else 0.0
+    infeasible = bool(np.any(g[zero] < -_EPS * gscale))
     keep = ~zero
+    Fs = F[keep] / mx[keep, None]
+    nrm = np.linalg.norm(Fs, axis=1)
+    with np.errstate(over="ignore", divide="ignore", invalid="ignore"):
+        gn = (g[keep] / mx[keep]) / nrm
+    Fn = Fs / nrm[:, None]
+    if not np.all(np.isfinite(gn)):
+        infeasible = infeasible or bool(np.any(gn == -np.inf))
+        fin = np.isfinite(gn)
+        Fn, gn = Fn[fin], gn[fin]
     # "+ 0.0" turns -0.0 into 0.0, so that results print (and serialize) identically
-    return F[keep] / norms[keep, None] + 0.0, g[keep] / norms[keep] + 0.0, infeasible
+    return Fn + 0.0, gn + 0.0, infeasible
 
 
-def _dedupe(F: Array, g: Array, tol: float = 1e-9) -> tuple[Array, Array]:
-    """Drop rows of a normalized (F, g) that repeat an earlier row within ``tol``."""
+def _dedupe(
+    F: Array, g: Array, tol: float = 1e-9, centre: Array | None = None, length: float | None = None
+) -> tuple[Array, Array]:
+    """Drop rows of a normalized (F, g) that repeat an earlier row within ``tol``.
+
+    Rows are compared where the set is: as (F_i, (g_i - F_i c) / L) for a centre c and a length
+    L of the set (default: the origin and the largest |g|), so near-parallel facets of a set far
+    from the origin are compared at the set, and offsets relative to its size."""
     if F.shape[0] <= 1:
         return F, g
-    keep = _first_of_clusters(np.hstack([F, g[:, None]]), tol)
+    c = np.zeros(F.shape[1]) if centre is None else centre
+    h = g - F @ c
+    L = length if length is not None else float(np.max(np.abs(h)))
+    L = L if L > 0 and np.isfinite(L) else 1.0
+    keep = _first_of_clusters(np.hstack([F, h[:, None] / L]), tol)
     return F[keep], g[keep]
 
 
@@ -116,22 +147,47 @@ def _first_of_clusters(H: Array, eps: float) -> NDArray[np.bool_]:
 def _chebyshev(F: Array, g: Array) -> tuple[Array, float] | None:
     """Chebyshev ball of {F x <= g} (rows normalized): ``(centre, radius)``; ``None`` if empty.
 
-    The radius is ``inf`` when arbitrarily large balls fit (then the centre is any point)."""
+    The radius is ``inf`` when arbitrarily large balls fit (then the centre is any point).
+
+    The LP is solved in a frame x = x0 + s y scaled to the data (HiGHS' tolerances are
+    absolute): first s = max |g|; when the ball is small against that (a small set far from
+    the origin, or beside far redundant rows), once more centred at the first answer and
+    scaled to its radius, so the centre and radius are accurate relative to the set's own size."""
     n = F.shape[1]
+    x0 = np.zeros(n)
+    s = float(np.max(np.abs(g))) if g.size else 1.0
+    s = s if s > 0 else 1.0
     c = np.zeros(n + 1)
     c[-1] = -1.0
     A = np.hstack([F, np.ones((F.shape[0], 1))])
     lb = np.full(n + 1, -np.inf)
     lb[-1] = 0.0
-    res = solve_lp(c, A, g, lb=lb)
-    if res.status == "infeasible":
-        return None
-    if res.status == "unbounded":
-        feas = solve_lp(np.zeros(n), F, g)
-        assert feas.x is not None  # feasible: the ball LP was unbounded, not infeasible
-        return feas.x, float("inf")
-    assert res.x is not None
-    return res.x[:n], float(res.x[-1])
+    best: tuple[Array, float] | None = None
+    for attempt in range(3):
+        h = (g - F @ x0) / s
+        res = solve_lp(c, A, h, lb=lb)
+        if res.status == "infeasible":
+            if best is None:
+                return None
+            break
+        if res.status == "unbounded":
+            feas = solve_lp(np.zeros(n), F, h)
+            if feas.x is None:  # "unbounded" ball LP on a feasible set: cannot happen
+                raise SolverError(
+                    "chebyshev_center: HiGHS found the ball LP unbounded but no point"
+                )
+            return x0 + s * feas.x, float("inf")
+        if res.x is None:
+            raise SolverError("chebyshev_center: HiGHS returned no solution")
+        x = x0 + s * res.x[:n]
+        r = max(0.0, s * float(res.x[-1]))
+        if best is None or r >= best[1] or attempt == 0:
+            best = (x, r)
+        if r >= 1e-4 * s or r <= 0.0:
+            break
+        x0, s = x, r
+    assert best is not None
+    return best
 
 
 def _hull2d(points: Array, tol: float = GEOM_TOL) -> Array:
@@ -143,7 +199,7 @@ def _hull2d(points: Array, tol: float = GEOM_TOL) -> Array:
     the points (a tiny set far from the origin keeps its shape), with a floor at the rounding
     level of their coordinates."""
     extent = float(np.max(np.ptp(points, axis=0)))
-    eps = max(tol * extent, 1e-12 * max(1.0, float(np.max(np.abs(points)))))
+    eps = max(tol * extent, _EPS * float(np.max(np.abs(points))))
     if len(points) > 8:  # qhull's hull vertices first: the chain below then sees few points
         with contextlib.suppress(QhullError):  # (nearly) collinear: the chain handles them
             points = points[ConvexHull(points).vertices]
@@ -183,27 +239,49 @@ def _facets2d(V: Array) -> tuple[Array, Array]:
 
 def _hull(points: Array) -> tuple[Array, Array, Array]:
     """Minimal H-representation ``(F, g)`` and the vertices ``V`` of conv(points), from one
-    hull computation (so that the two always agree); points full-dimensional, dim >= 2."""
+    hull computation (so that the two always agree); points full-dimensional, dim >= 2.
+
+    qhull sees the points centred at the middle of their bounding box and scaled to unit
+    extent, so a set of any size anywhere gets the same relative treatment; the facets are
+    mapped back exactly (F x <= s h + F m). If qhull fails (nearly degenerate input, its
+    "wide merge"), the points are joggled (``QJ``): the facets are then simplicial and exact to
+    about 1e-11 of the extent, and near-identical ones are merged."""
+    lo, hi = points.min(axis=0), points.max(axis=0)
+    m = 0.5 * (lo + hi)
+    ext = float(np.max(hi - lo))
+    ext = ext if ext > 0 else 1.0
+    Z = (points - m) / ext
     if points.shape[1] == 2:
-        V = _hull2d(points)
-        return (*_facets2d(V), V)
-    pts = points[_first_of_clusters(points, 1e-10 * max(1.0, float(np.max(np.abs(points)))))]
+        Vz = _hull2d(Z)
+        Fz, hz = _facets2d(Vz)
+        V = m + Vz * ext
+        return Fz, hz * ext + Fz @ m, V
+    keep = _first_of_clusters(Z, 1e-10)
+    pts, Zk = points[keep], Z[keep]
     try:
-        hull = ConvexHull(pts)
-    except QhullError:
-        # nearly degenerate input (qhull's "wide merge"): joggle it. The facets are then
-        # simplicial and exact to about 1e-11; near-identical ones are merged below.
+        hull = ConvexHull(Zk)
+    except (QhullError, ValueError):
         try:
-            hull = ConvexHull(pts, qhull_options="QJ")
-        except QhullError as e:
-            raise IcmpcError(
-                f"qhull failed on the hull of {len(pts)} points in R^{pts.shape[1]}: {e}"
+            hull = ConvexHull(Zk, qhull_options="QJ")
+        except (QhullError, ValueError) as e:
+            raise SolverError(
+                f"qhull failed on the hull of {len(Zk)} points in R^{Zk.shape[1]} even when "
+                f"joggled ({_qhull_code(e)}); the points are (nearly) degenerate"
             ) from e
-    F = hull.equations[:, :-1]
-    g = -hull.equations[:, -1]
-    F, g, _ = _normalize(F, g)
-    F, g = _dedupe(F, g, 1e-9)
-    return F, g, np.asarray(pts[np.sort(hull.vertices)], dtype=float)
+    Fz = hull.equations[:, :-1]
+    hz = -hull.equations[:, -1]
+    Fz, hz, _ = _normalize(Fz, hz)
+    Fz, hz = _dedupe(Fz, hz, 1e-9, length=1.0)
+    return Fz, hz * ext + Fz @ m, np.asarray(pts[np.sort(hull.vertices)], dtype=float)
+
+
+def _qhull_code(e: Exception) -> str:
+    """The QHxxxx code of a qhull error (for a one-line message), or its first line."""
+    text = str(e)
+    for tok in text.replace("(", " ").replace(")", " ").split():
+        if tok.startswith("QH") and tok[2:6].isdigit():
+            return f"qhull {tok[:6]}"
+    return text.strip().splitlines()[0][:120] if text.strip() else type(e).__name__
 
 
 def _ccw(V: Array) -> Array:
@@ -215,11 +293,14 @@ def _ccw(V: Array) -> Array:
 
 def _affine_basis(V: Array, tol: float = 1e-9) -> tuple[Array, Array, int]:
     """Centre ``c``, orthonormal basis ``U`` (columns) of the affine hull of points ``V``,
-    and its dimension ``r``."""
+    and its dimension ``r``. A direction counts when its singular value exceeds ``tol`` times
+    the largest one (relative to the points' spread), and the rounding level of their
+    coordinates (relative to their distance from the origin)."""
     c = V.mean(axis=0)
     _, s, Vt = np.linalg.svd(V - c, full_matrices=V.shape[0] < V.shape[1])
-    scale = max(1.0, float(np.max(np.abs(V))))
-    r = int(np.sum(s > tol * scale))
+    floor = _EPS * float(np.max(np.abs(V))) * np.sqrt(V.shape[0])
+    top = float(s[0]) if s.size else 0.0
+    r = int(np.sum(s > max(tol * top, floor)))
     return c, Vt.T, r
 
 
@@ -266,10 +347,13 @@ class Polytope:
     @classmethod
     def from_box(cls, lo: ArrayLike, hi: ArrayLike) -> Polytope:
         r"""The box :math:`\{x : lo \le x \le hi\}`."""
-        lo_ = _as_vector(lo, "lo")
-        hi_ = _as_vector(hi, "hi")
+        lo_ = _as_vector(lo, "lo", "from_box")
+        hi_ = _as_vector(hi, "hi", "from_box")
         if lo_.shape != hi_.shape:
-            raise DimensionError(f"lo has shape {lo_.shape} but hi has shape {hi_.shape}")
+            raise DimensionError(
+                f"from_box: lo has shape {lo_.shape} but hi has shape {hi_.shape}; give one "
+                "bound per coordinate"
+            )
         if np.any(lo_ > hi_):
             i = int(np.argmax(lo_ > hi_))
             raise DimensionError(f"from_box needs lo <= hi; at index {i} lo={lo_[i]} > hi={hi_[i]}")
@@ -282,7 +366,7 @@ class Polytope:
 
         Points need not be in general position: duplicates, interior points and points on a
         lower-dimensional affine subspace (a segment in the plane, say) are handled."""
-        pts = _as_matrix(V, "V")
+        pts = _as_matrix(V, "V", "from_vertices")
         n = pts.shape[1]
         c, U, r = _affine_basis(pts)
         rows: list[Array] = []
@@ -339,13 +423,37 @@ class Polytope:
     @cached_property
     def _interior(self) -> tuple[Array, float] | None:
         """A point of the set and its distance to the boundary; ``None`` if empty. The
-        origin when it is strictly inside (no LP), else the Chebyshev centre."""
+        origin when it is well inside (no LP: its distance to every facet is at least 1e-6 of
+        the largest), else the Chebyshev centre."""
         F, g, infeasible = self._normalized
         if infeasible:
             return None
-        if F.shape[0] and float(np.min(g)) > FLAT_TOL:
+        if F.shape[0] and float(np.min(g)) > 1e-6 * float(np.max(g)):
             return np.zeros(self.dim), float(np.min(g))
         return self._cheb
+
+    @cached_property
+    def _extent(self) -> float:
+        """The largest width of the set along a coordinate axis (support LPs in a frame centred
+        at the interior point and scaled to the data); ``inf`` if unbounded, 0 if empty."""
+        ip = self._interior
+        if ip is None:
+            return 0.0
+        F, g, _ = self._normalized
+        x0 = ip[0]
+        h = g - F @ x0
+        s = float(np.max(np.abs(h))) if h.size else 1.0
+        s = s if s > 0 else 1.0
+        widths = []
+        for j in range(self.dim):
+            e = np.zeros(self.dim)
+            e[j] = 1.0
+            hi = solve_lp(-e, F, h / s)
+            lo = solve_lp(e, F, h / s)
+            if hi.status != "optimal" or lo.status != "optimal":
+                return float("inf")
+            widths.append(s * (-hi.fun - lo.fun))
+        return max(0.0, float(max(widths)))
 
     @cached_property
     def is_empty(self) -> bool:
@@ -374,9 +482,51 @@ class Polytope:
 
     @cached_property
     def is_full_dimensional(self) -> bool:
-        """True when the set has a nonempty interior."""
+        """True when the set has a nonempty interior: its Chebyshev radius exceeds ``FLAT_TOL``
+        times its extent (and the rounding level of its position). Relative, so a box of
+        half-width 1e-12 is full-dimensional and a segment far from the origin is flat."""
         ip = self._interior
-        return ip is not None and ip[1] > FLAT_TOL
+        if ip is None:
+            return False
+        x0, r = ip
+        if not np.isfinite(r):
+            return True
+        if r <= 0.0:
+            return False
+        F, g, _ = self._normalized
+        floor = _EPS * float(np.max(np.abs(x0)))
+        if r <= floor:
+            return False
+        if r >= 1e-6 * float(np.max(g - F @ x0)):  # that bounds the extent: clearly solid
+            return True
+        E = self._extent
+        return not np.isfinite(E) or r > FLAT_TOL * E
+
+    @cached_property
+    def _length(self) -> float:
+        """A length scale of the set, for relative tolerances: the largest width of a bounded
+        set (from its vertices), else the Chebyshev diameter, else 1."""
+        if self.is_empty:
+            return 1.0
+        if self.is_bounded:
+            V = self.vertices
+            L = float(np.max(np.ptp(V, axis=0))) if V.shape[0] > 1 else 0.0
+            if L > 0:
+                return L
+            return max(float(np.max(np.abs(V))), 1e-300) if V.size else 1.0
+        ip = self._interior
+        if ip is not None and np.isfinite(ip[1]) and ip[1] > 0:
+            return 2.0 * ip[1]
+        return 1.0
+
+    def _tol(self, tol: float | None, who: str, rel: float = GEOM_TOL) -> float:
+        """An explicit absolute tolerance (checked), or ``rel`` times the set's length scale plus
+        the rounding level of its offsets."""
+        if tol is not None:
+            return real_float(who, "tol", tol)
+        g = self._normalized[1]
+        off = float(np.max(np.abs(g))) if g.size else 0.0
+        return rel * self._length + _EPS * off
 
     def _require(self, what: str, bounded: bool = True) -> None:
         if self.is_empty:
@@ -398,46 +548,61 @@ class Polytope:
         """
         self._require("chebyshev_center", bounded=False)
         cb = self._cheb
-        assert cb is not None
+        if cb is None:
+            raise EmptySetError(f"chebyshev_center needs a nonempty polytope; {self!r} is empty")
         return cb[0].copy(), cb[1]
 
     # ------------------------------------------------------------------ membership
-    def contains(self, x: ArrayLike, tol: float = GEOM_TOL) -> bool | NDArray[np.bool_]:
+    def contains(self, x: ArrayLike, tol: float | None = None) -> bool | NDArray[np.bool_]:
         """Whether the point ``x`` (shape (n,)) or each row of ``x`` (shape (k, n)) lies in the
-        set, allowing ``tol`` of distance outside each facet."""
-        X = np.asarray(x, dtype=float)
-        single = X.ndim == 1
-        X2 = X.reshape(1, -1) if single else X
-        if X2.ndim != 2 or X2.shape[1] != self.dim or X2.shape[0] == 0:
-            raise DimensionError(
-                f"contains expects a point of shape ({self.dim},) or points of shape (k, {self.dim}),"
-                f" got shape {X.shape}"
-            )
-        if not np.all(np.isfinite(X2)):
-            raise DimensionError("contains got a point with NaN or inf")
+        set, allowing ``tol`` of distance outside each facet (default: ``GEOM_TOL`` times the
+        set's extent, plus the rounding level of its offsets)."""
+        X2, single = self._points(x, "contains", "x")
         F, g, infeasible = self._normalized
         if infeasible:
             out = np.zeros(X2.shape[0], dtype=bool)
         else:
-            out = np.all(g + tol >= X2 @ F.T, axis=1)
+            t = self._tol(tol, "contains")
+            out = np.all(g + t >= X2 @ F.T, axis=1)
         return bool(out[0]) if single else out
+
+    def _points(self, x: ArrayLike, who: str, name: str) -> tuple[Array, bool]:
+        """One point (n,) or rows of points (k, n), finite, as a 2-D array and a flag."""
+        X = as_float_array(who, name, x, f"a point of length {self.dim} or rows of such points")
+        single = X.ndim <= 1
+        X2 = X.reshape(1, -1) if single else X
+        if X2.ndim != 2 or X2.shape[1] != self.dim or X2.shape[0] == 0:
+            raise DimensionError(
+                f"{who}: {name} must be a finite vector of length {self.dim} or points of shape "
+                f"(k, {self.dim}), got shape {X.shape}"
+            )
+        if not np.all(np.isfinite(X2)):
+            kind = "vector" if single else "array of points"
+            raise DimensionError(
+                f"{who}: {name} must be a finite {kind} of length {self.dim}, got "
+                f"{show(X.tolist())}"
+            )
+        return X2, single
 
     # ------------------------------------------------------------------ minimal form
     def _reduce_to_affine_hull(self) -> tuple[Array, Array, Polytope]:
         """For a nonempty set: a point ``x0``, a basis ``N`` (columns) of its affine hull's
         directions and the full-dimensional polytope in the
         coordinates z of x = x0 + N z. Implicit equalities are found by one LP per row that is
-        tight at the Chebyshev centre."""
+        tight at the Chebyshev centre (tolerances relative to the set's extent)."""
         F, g, _ = self._normalized
         cb = self._cheb
         assert cb is not None
         x0 = cb[0]
-        slack = g - F @ x0
-        tight = np.flatnonzero(slack <= 1e-7 * max(1.0, float(np.max(np.abs(g)))))
+        h = g - F @ x0
+        E = self._extent
+        L = E if np.isfinite(E) and E > 0 else max(float(np.max(np.abs(h))), 1e-300)
+        tolE = 1e-7 * L + _EPS * float(np.max(np.abs(x0)))
+        tight = np.flatnonzero(h <= tolE)
         eq_rows = []
         for i in tight:
-            res = solve_lp(F[i], F, g)  # min F_i x over P: < g_i - tol unless implicit equality
-            if res.status == "optimal" and res.fun >= g[i] - 1e-7:
+            res = solve_lp(F[i], F, h / L)  # min F_i y over P - x0: < h_i - tol unless equality
+            if res.status == "optimal" and L * res.fun >= h[i] - tolE:
                 eq_rows.append(i)
         E_full = F[eq_rows] if eq_rows else np.zeros((0, self.dim))
         if E_full.shape[0]:
@@ -448,7 +613,11 @@ class Polytope:
             N = np.eye(self.dim)
         if N.shape[1] == 0:
             return x0, N, self
-        Fz, gz, _ = _normalize(F @ N, g - F @ x0)
+        FN = F @ N
+        FN[np.abs(FN) <= 1e-12] = 0.0  # rows along the equalities: zero up to rounding
+        hz = g - F @ x0
+        hz[np.all(FN == 0.0, axis=1)] = np.maximum(hz[np.all(FN == 0.0, axis=1)], 0.0)
+        Fz, gz, _ = _normalize(FN, hz)
         if Fz.shape[0] == 0:  # cannot happen for a bounded set
             raise UnboundedSetError(f"{self!r} is unbounded along its affine hull")
         return x0, N, Polytope(Fz, gz)
@@ -461,12 +630,14 @@ class Polytope:
             e = np.zeros((2, n))
             e[0, 0], e[1, 0] = 1.0, -1.0
             return Polytope(e, np.array([-1.0, -1.0]))
-        F, g = _dedupe(F, g)
+        ip = self._interior
+        assert ip is not None
+        L = ip[1] if np.isfinite(ip[1]) and ip[1] > 0 else None
+        F, g = _dedupe(F, g, 1e-12, centre=ip[0], length=L)
         if not self.is_bounded:
             return Polytope(*_lp_nonredundant(F, g))
         if n == 1:
-            hi = float(np.min(g[F[:, 0] > 0] / F[F[:, 0] > 0, 0]))
-            lo = float(np.max(g[F[:, 0] < 0] / F[F[:, 0] < 0, 0]))
+            lo, hi = _interval(F, g)
             return Polytope(np.array([[1.0], [-1.0]]), np.array([hi, -lo]))
         if self.is_full_dimensional:
             Fm, gm, Vm = _hull(self.vertices)
@@ -487,6 +658,12 @@ class Polytope:
     def vertices(self) -> Array:
         """Vertices of a bounded nonempty polytope, shape (k, n); in 2-D counter-clockwise.
 
+        Computed by qhull's halfspace intersection in a frame centred at the Chebyshev centre
+        and scaled to its radius (so the answer is the same, relative to the set, for a set of
+        any size anywhere); near-identical intersections (a vertex where more than n facets
+        meet) are merged relative to the set's extent. If qhull fails, it is retried with its
+        input joggled (``QJ``), then by exact support-LP enumeration of the hull.
+
         Raises
         ------
         EmptySetError, UnboundedSetError
@@ -495,25 +672,14 @@ class Polytope:
         F, g, _ = self._normalized
         n = self.dim
         if n == 1:
-            hi = float(np.min(g[F[:, 0] > 0] / F[F[:, 0] > 0, 0]))
-            lo = float(np.max(g[F[:, 0] < 0] / F[F[:, 0] < 0, 0]))
-            V = np.array([[lo]]) if hi - lo <= FLAT_TOL else np.array([[lo], [hi]])
+            lo, hi = _interval(F, g)
+            V = (
+                np.array([[lo]])
+                if hi - lo <= _EPS * max(abs(lo), abs(hi))
+                else np.array([[lo], [hi]])
+            )
         elif self.is_full_dimensional:
-            ip = self._interior
-            assert ip is not None
-            x0 = ip[0] if ip[1] > 1e-3 * max(1.0, float(np.max(g))) else self._cheb[0]  # type: ignore[index]
-            try:
-                hs = HalfspaceIntersection(np.hstack([F, -g[:, None]]), x0)
-            except QhullError as e:
-                raise IcmpcError(
-                    f"qhull could not intersect the {F.shape[0]} halfspaces of {self!r}: {e}"
-                ) from e
-            pts = hs.intersections
-            pts = pts[np.all(np.isfinite(pts), axis=1)]
-            # every intersection is a vertex (one per dual facet); a vertex where more than
-            # n facets meet repeats, a few ulps apart: merge those
-            scale = max(1.0, float(np.max(np.abs(pts))))
-            V = pts[_first_of_clusters(pts, 1e-10 * scale)]
+            V = _vertices_full(F, g, self._cheb_or_interior(), repr(self))
         else:
             x0, N, Pz = self._reduce_to_affine_hull()
             if N.shape[1] == 0:
@@ -525,6 +691,17 @@ class Polytope:
         V.setflags(write=False)
         return V
 
+    def _cheb_or_interior(self) -> tuple[Array, float]:
+        """An interior point well inside (the origin if it is, else the Chebyshev centre)."""
+        ip = self._interior
+        assert ip is not None
+        F, g, _ = self._normalized
+        if ip[1] > 1e-3 * float(np.max(g - F @ ip[0])):
+            return ip
+        cb = self._cheb
+        assert cb is not None
+        return cb
+
     @cached_property
     def volume(self) -> float:
         """n-dimensional volume (exact, from the convex hull of the vertices); 0 if flat."""
@@ -534,7 +711,18 @@ class Polytope:
         V = self.vertices
         if self.dim == 1:
             return float(V.max() - V.min())
-        return float(ConvexHull(V).volume)
+        lo, hi = V.min(axis=0), V.max(axis=0)
+        m, s = 0.5 * (lo + hi), float(np.max(hi - lo))
+        try:
+            vol = ConvexHull((V - m) / s).volume
+        except (QhullError, ValueError):
+            try:
+                vol = ConvexHull((V - m) / s, qhull_options="QJ").volume
+            except (QhullError, ValueError) as e:
+                raise SolverError(
+                    f"volume: qhull failed on the {V.shape[0]} vertices of {self!r} ({_qhull_code(e)})"
+                ) from e
+        return float(vol) * s**self.dim
 
     # ------------------------------------------------------------------ functionals
     def support(self, d: ArrayLike) -> float | Array:
@@ -543,25 +731,27 @@ class Polytope:
 
         Raises
         ------
+        DimensionError
+            If ``d`` has the wrong shape or holds NaN or inf.
         EmptySetError
             On an empty set (the support function is :math:`-\infty` there).
         """
-        D = np.asarray(d, dtype=float)
-        single = D.ndim == 1
-        D2 = D.reshape(1, -1) if single else D
-        if D2.ndim != 2 or D2.shape[1] != self.dim:
-            raise DimensionError(
-                f"support expects directions of shape ({self.dim},) or (k, {self.dim}), got {D.shape}"
-            )
+        D2, single = self._points(d, "support", "d")
         self._require("support", bounded=False)
         if self.is_bounded:
             out = np.max(D2 @ self.vertices.T, axis=1)
         else:
             F, g, _ = self._normalized
+            ip = self._interior
+            assert ip is not None
+            x0 = ip[0]
+            h = g - F @ x0
+            sc = float(np.max(np.abs(h))) if h.size else 1.0
+            sc = sc if sc > 0 else 1.0
             out = np.empty(D2.shape[0])
             for k, dk in enumerate(D2):
-                res = solve_lp(-dk, F, g)
-                out[k] = np.inf if res.status == "unbounded" else -res.fun
+                res = solve_lp(-dk, F, h / sc)
+                out[k] = np.inf if res.status == "unbounded" else float(dk @ x0) - sc * res.fun
         return float(out[0]) if single else out
 
     def gauge(self, x: ArrayLike) -> float | Array:
@@ -572,17 +762,17 @@ class Polytope:
 
         Raises
         ------
+        DimensionError
+            If ``x`` has the wrong shape or holds NaN or inf.
         IcmpcError
             If the origin is not in the interior of the set.
         """
-        X = np.asarray(x, dtype=float)
-        single = X.ndim == 1
-        X2 = X.reshape(1, -1) if single else X
-        if X2.ndim != 2 or X2.shape[1] != self.dim:
-            raise DimensionError(
-                f"gauge expects points of shape ({self.dim},) or (k, {self.dim}), got {X.shape}"
-            )
+        X2, single = self._points(x, "gauge", "x")
         out = np.maximum(0.0, np.max(X2 @ self._gauge_matrix.T, axis=1))
+        if not np.all(np.isfinite(out)):
+            raise DimensionError(
+                f"gauge: x = {show(X2.tolist())} is too large for float arithmetic against {self!r}"
+            )
         return float(out[0]) if single else out
 
     @cached_property
@@ -591,10 +781,11 @@ class Polytope:
         if self.is_empty:
             raise EmptySetError(f"gauge needs a nonempty set; {self!r} is empty")
         F, g, _ = self.minimal()._normalized
-        if np.min(g) <= GEOM_TOL:
+        if np.min(g) <= 1e-12 * float(np.max(np.abs(g))):
             raise IcmpcError(
                 "gauge needs the origin in the interior of the set; its closest facet is at "
-                f"distance {float(np.min(g)):.3g} (<= 0) from the origin"
+                f"distance {float(np.min(g)):.3g} (<= 0, relative to the set's size) from the "
+                "origin; translate the set so that it contains the origin"
             )
         M = F / g[:, None]
         M.setflags(write=False)
@@ -604,40 +795,63 @@ class Polytope:
     def intersect(self, other: Polytope) -> Polytope:
         """P ∩ Q, the stacked rows (call :meth:`minimal` to drop redundant ones)."""
         self._check_same_dim(other, "intersect")
-        return Polytope(np.vstack([self.F, other.F]), np.concatenate([self.g, other.g]))
+        Fa, ga = self._rows()
+        Fb, gb = other._rows()
+        return Polytope(np.vstack([Fa, Fb]), np.concatenate([ga, gb]))
 
     def preimage(self, A: ArrayLike, b: ArrayLike | None = None) -> Polytope:
         r"""Pre-image under the affine map :math:`x \mapsto A x + b`:
         :math:`\{x : F (A x + b) \le g\}`. ``A`` has shape (n, k); the result lives in R^k."""
-        A_ = _as_matrix(A, "A")
+        A_ = _as_matrix(A, "A", "preimage")
         if A_.shape[0] != self.dim:
-            raise DimensionError(f"preimage needs A with {self.dim} rows, got shape {A_.shape}")
-        off = np.zeros(self.dim) if b is None else _as_vector(b, "b")
-        return Polytope(self.F @ A_, self.g - self.F @ off)
+            raise DimensionError(
+                f"preimage: A must have {self.dim} rows (one per coordinate of the set), got "
+                f"shape {A_.shape}"
+            )
+        off = np.zeros(self.dim) if b is None else _as_vector(b, "b", "preimage")
+        if off.shape != (self.dim,):
+            raise DimensionError(f"preimage: b must have length {self.dim}, got {off.shape[0]}")
+        F, g = self._rows()
+        return Polytope(_finite_product("preimage", F, A_), g - F @ off)
+
+    def _rows(self) -> tuple[Array, Array]:
+        """Normalized rows (F, g) for building new sets (the canonical empty set if empty by
+        a zero row)."""
+        F, g, infeasible = self._normalized
+        if infeasible or F.shape[0] == 0:
+            return np.asarray(self.F, dtype=float), np.asarray(self.g, dtype=float)
+        return F, g
 
     def affine_map(self, M: ArrayLike, t: ArrayLike | None = None) -> Polytope:
         r"""Image :math:`\{M x + t : x \in P\}` under an invertible M:
         :math:`\{y : F M^{-1} y \le g + F M^{-1} t\}`."""
-        M_ = _as_matrix(M, "M")
+        M_ = _as_matrix(M, "M", "affine_map")
         if M_.shape != (self.dim, self.dim):
             raise DimensionError(
-                f"affine_map needs a square M of shape ({self.dim}, {self.dim}), got {M_.shape}"
+                f"affine_map: M must be square of shape ({self.dim}, {self.dim}), got {M_.shape}"
             )
-        if np.linalg.cond(M_) > 1e12:
+        cond = float(np.linalg.cond(M_))
+        if not np.isfinite(cond) or cond > 1e12:
             raise IcmpcError(
-                f"affine_map needs an invertible M (condition number {np.linalg.cond(M_):.3g}); "
+                f"affine_map needs an invertible M (condition number {cond:.3g}); "
                 "for a singular map use project() of a lifted set"
             )
-        Minv = np.linalg.inv(M_)
-        t_ = np.zeros(self.dim) if t is None else _as_vector(t, "t")
-        FM = self.F @ Minv
-        return Polytope(FM, self.g + FM @ t_)
+        Minv = np.asarray(np.linalg.inv(M_), dtype=float)
+        t_ = np.zeros(self.dim) if t is None else _as_vector(t, "t", "affine_map")
+        if t_.shape != (self.dim,):
+            raise DimensionError(f"affine_map: t must have length {self.dim}, got {t_.shape[0]}")
+        F, g = self._rows()
+        FM = _finite_product("affine_map", F, Minv)
+        return Polytope(FM, g + FM @ t_)
 
     def scale(self, lam: float) -> Polytope:
         r""":math:`\lambda P = \{x : F x \le \lambda g\}` for :math:`\lambda > 0`."""
-        if not np.isfinite(lam) or lam <= 0:
-            raise DimensionError(f"scale needs a finite lam > 0, got {lam}")
-        return Polytope(self.F, lam * self.g)
+        lam_ = positive_float("scale", "lam", lam)
+        F, g = self._rows()
+        gl = lam_ * g
+        if not np.all(np.isfinite(gl)):
+            raise DimensionError(f"scale: lam = {lam_:g} makes the offsets overflow")
+        return Polytope(F, gl)
 
     def pontryagin_difference(self, W: Polytope, D: ArrayLike | None = None) -> Polytope:
         r"""Erosion :math:`P \ominus DW = \{x : x + D w \in P\ \forall w \in W\}`
@@ -648,15 +862,20 @@ class Polytope:
         EmptySetError
             If W is empty; an empty result is returned as a (possibly empty) polytope.
         """
-        D_ = np.eye(self.dim) if D is None else _as_matrix(D, "D")
+        if not isinstance(W, Polytope):
+            raise DimensionError(
+                f"pontryagin_difference: W must be a Polytope, got {type(W).__name__}"
+            )
+        D_ = np.eye(self.dim) if D is None else _as_matrix(D, "D", "pontryagin_difference")
         if D_.shape != (self.dim, W.dim):
             raise DimensionError(
-                f"pontryagin_difference needs D of shape ({self.dim}, {W.dim}), got {D_.shape}"
+                f"pontryagin_difference: D must have shape ({self.dim}, {W.dim}), got {D_.shape}"
             )
-        h = np.asarray(W.support(self.F @ D_), dtype=float)
+        F, g = self._rows()
+        h = np.asarray(W.support(F @ D_), dtype=float)
         if not np.all(np.isfinite(h)):
             raise UnboundedSetError("pontryagin_difference needs a bounded disturbance set W")
-        return Polytope(self.F, self.g - h)
+        return Polytope(F, g - h)
 
     def project(
         self, dims: Sequence[int], method: Literal["auto", "vertex", "fm", "lp"] = "auto"
@@ -670,44 +889,136 @@ class Polytope:
         *projection*, not of the set, so it suits lifted sets such as (1.17).
         ``method="fm"``: Fourier–Motzkin elimination with redundancy removal after each
         step (also for unbounded sets). ``"auto"``: ``"vertex"`` up to 6 dimensions,
-        ``"lp"`` above; an unbounded set always goes to ``"fm"``."""
+        ``"lp"`` above; an unbounded set always goes to ``"fm"``.
+
+        Robustness: when qhull fails on the vertex route (nearly degenerate sets, its "wide
+        merge"), it is retried joggled, and then the projection is computed by support LPs;
+        inside Fourier–Motzkin, redundancy falls back to one LP per row. No qhull error reaches
+        the caller: what cannot be computed raises :class:`~icmpc.errors.SolverError`."""
+        if isinstance(dims, (str, bytes)) or not isinstance(dims, Sequence | np.ndarray):
+            raise DimensionError(
+                f"project: dims must be a sequence of coordinate indices, got {show(dims)}"
+            )
+        if any(
+            isinstance(i, (bool, np.bool_)) or not isinstance(i, (int, np.integer)) for i in dims
+        ):
+            raise DimensionError(f"project: dims must be integers, got {show(list(dims))}")
         keep = [int(i) for i in dims]
         if not keep or len(set(keep)) != len(keep) or min(keep) < 0 or max(keep) >= self.dim:
             raise DimensionError(
-                f"project needs distinct dims in 0..{self.dim - 1}, got {list(dims)}"
+                f"project: dims must be distinct indices in 0..{self.dim - 1}, got {list(dims)}"
             )
         if method not in ("auto", "vertex", "fm", "lp"):
             raise DimensionError(
-                f"project method must be 'auto', 'vertex', 'lp' or 'fm', got {method!r}"
+                f"project: method must be 'auto', 'vertex', 'lp' or 'fm', got {show(method)}"
             )
         self._require("project", bounded=False)
         if method == "fm" or not self.is_bounded:
             return _fourier_motzkin(self, keep)
         if method == "vertex" or (method == "auto" and self.dim <= 6):
-            return Polytope.from_vertices(self.vertices[:, keep])
+            try:
+                return Polytope.from_vertices(self.vertices[:, keep])
+            except SolverError:
+                pass  # qhull gave up even joggled: the support-LP route needs no vertices
         return _project_by_lps(self, keep)
 
-    def contains_set(self, other: Polytope, tol: float = 1e-7) -> bool:
+    def contains_set(self, other: Polytope, tol: float | None = None) -> bool:
         r"""Whether ``other`` ⊆ self: :math:`h_{Q}(F_i) \le g_i + tol` for every row
-        (support values by LP or by the vertices of ``other``). An empty ``other`` is contained."""
+        (support values by LP or by the vertices of ``other``). An empty ``other`` is contained.
+        ``tol`` is a distance; by default 1e-7 of the larger set's extent (plus rounding)."""
         self._check_same_dim(other, "contains_set")
         if other.is_empty:
             return True
         if self.is_empty:
             return False
+        t = self._pair_tol(other, tol, "contains_set")
         F, g, _ = self._normalized
         h = np.asarray(other.support(F), dtype=float)
-        return bool(np.all(h <= g + tol))
+        return bool(np.all(h <= g + t))
 
-    def equals(self, other: Polytope, tol: float = 1e-7) -> bool:
-        """Set equality up to ``tol`` (mutual containment by support functions)."""
-        return self.contains_set(other, tol) and other.contains_set(self, tol)
+    def _pair_tol(self, other: Polytope, tol: float | None, who: str) -> float:
+        if tol is not None:
+            return real_float(who, "tol", tol)
+        return max(self._tol(None, who, 1e-7), other._tol(None, who, 1e-7))
+
+    def equals(self, other: Polytope, tol: float | None = None) -> bool:
+        """Set equality up to ``tol`` (mutual containment by support functions; ``tol`` a
+        distance, by default 1e-7 of the sets' extent)."""
+        self._check_same_dim(other, "equals")
+        if self.is_empty or other.is_empty:
+            return self.is_empty and other.is_empty
+        t = self._pair_tol(other, tol, "equals")
+        return self.contains_set(other, t) and other.contains_set(self, t)
 
     def _check_same_dim(self, other: Polytope, op: str) -> None:
         if not isinstance(other, Polytope):
-            raise DimensionError(f"{op} expects a Polytope, got {type(other).__name__}")
+            raise DimensionError(f"{op}: expects a Polytope, got {type(other).__name__}")
         if other.dim != self.dim:
-            raise DimensionError(f"{op}: dimensions differ ({self.dim} vs {other.dim})")
+            raise DimensionError(
+                f"{op}: dimensions differ ({self.dim} vs {other.dim}); both sets must live in "
+                "the same space"
+            )
+
+
+def _finite_product(who: str, F: Array, A: Array) -> Array:
+    """F @ A, or a DimensionError when it overflows (entries of A beyond the float range)."""
+    with np.errstate(over="ignore", invalid="ignore"):
+        FA = F @ A
+    if not np.all(np.isfinite(FA)):
+        raise DimensionError(f"{who}: the map's entries are too large (F @ A overflows)")
+    return FA
+
+
+def _interval(F: Array, g: Array) -> tuple[float, float]:
+    """``(lo, hi)`` of a bounded nonempty 1-D set {F x <= g} (rows normalized: F = +-1)."""
+    pos, neg = F[:, 0] > 0, F[:, 0] < 0
+    return float(np.max(g[neg] / F[neg, 0])), float(np.min(g[pos] / F[pos, 0]))
+
+
+def _vertices_full(F: Array, g: Array, ip: tuple[Array, float], name: str) -> Array:
+    """Vertices of the full-dimensional bounded {F x <= g} (rows normalized) around the interior
+    point ``ip = (x0, r)``: qhull's halfspace intersection in z = (x - x0) / r, retried joggled,
+    then the support-LP enumeration; intersections closer than 1e-10 of the extent merged."""
+    x0, r = ip
+    n = F.shape[1]
+    s = r if np.isfinite(r) and r > 0 else 1.0
+    h = (g - F @ x0) / s
+    halfspaces = np.hstack([F, -h[:, None]])
+    pts: Array | None = None
+    err: Exception | None = None
+    for opts in (None, "QJ"):
+        try:
+            hs = HalfspaceIntersection(halfspaces, np.zeros(n), qhull_options=opts)
+        except (QhullError, ValueError) as e:
+            err = e
+            continue
+        pts = hs.intersections
+        pts = pts[np.all(np.isfinite(pts), axis=1)]
+        if pts.shape[0] > n:
+            break
+        pts = None
+    if pts is None:
+        try:
+            pts = _support_points(F, h)
+        except SolverError as e:
+            raise SolverError(
+                f"vertices: qhull could not intersect the {F.shape[0]} halfspaces of {name} "
+                f"({_qhull_code(err) if err else 'too few intersections'}), and the support-LP "
+                f"fallback failed too: {e}"
+            ) from (err or e)
+    ext = float(np.max(np.ptp(pts, axis=0)))
+    floor = _EPS * float(np.max(np.abs(pts)))
+    pts = pts[_first_of_clusters(pts, max(1e-10 * ext, floor))]
+    return np.asarray(x0 + s * pts, dtype=float)
+
+
+def _support_points(F: Array, g: Array, tol: float = 1e-9) -> Array:
+    """The vertices of the bounded full-dimensional {F x <= g} (scaled to about unit size) by
+    the convex-hull method of support LPs (Lassez & Lassez, 1992), without qhull's halfspace
+    intersection: grow an inner hull from LP optima until no facet moves."""
+    n = F.shape[1]
+    P = Polytope(F, g)
+    return _project_by_lps(P, list(range(n)), tol=tol).vertices
 
 
 def _seal(P: Polytope, V: Array) -> Polytope:
@@ -719,18 +1030,33 @@ def _seal(P: Polytope, V: Array) -> Polytope:
     return P
 
 
+def _frame(F: Array, g: Array) -> tuple[Array, float]:
+    """A centre (the Chebyshev centre, or the origin when there is none) and a length scale
+    (the largest offset from it) in which LPs over {F x <= g} are well scaled."""
+    cb = _chebyshev(F, g) if F.shape[0] else None
+    x0 = cb[0] if cb is not None else np.zeros(F.shape[1])
+    h = g - F @ x0
+    sc = float(np.max(np.abs(h))) if h.size else 1.0
+    if cb is not None and np.isfinite(cb[1]) and cb[1] > 0:
+        sc = min(sc, max(cb[1], 1e-12 * sc))
+    return x0, sc if sc > 0 and np.isfinite(sc) else 1.0
+
+
 def _lp_nonredundant(F: Array, g: Array) -> tuple[Array, Array]:
     r"""Keep the rows of normalized (F, g) that are not implied by the others:
-    row i is redundant iff :math:`\max F_i x` s.t. the other rows and :math:`F_i x \le g_i + 1`
-    stays :math:`\le g_i`."""
+    row i is redundant iff :math:`\max F_i y` s.t. the other rows and :math:`F_i y \le h_i + 1`
+    stays :math:`\le h_i` (in a frame centred in the set and scaled to it, so the test is
+    relative)."""
+    x0, sc = _frame(F, g)
+    h = (g - F @ x0) / sc
     keep = np.ones(F.shape[0], dtype=bool)
     for i in range(F.shape[0]):
         others = keep.copy()
         others[i] = False
         A = np.vstack([F[others], F[i : i + 1]])
-        b = np.concatenate([g[others], [g[i] + 1.0]])
+        b = np.concatenate([h[others], [h[i] + 1.0]])
         res = solve_lp(-F[i], A, b)
-        if res.status == "optimal" and -res.fun <= g[i] + GEOM_TOL:
+        if res.status == "optimal" and -res.fun <= h[i] + GEOM_TOL:
             keep[i] = False
     return F[keep], g[keep]
 
@@ -738,23 +1064,32 @@ def _lp_nonredundant(F: Array, g: Array) -> tuple[Array, Array]:
 def _project_by_lps(P: Polytope, keep: list[int], tol: float = 1e-7) -> Polytope:
     """Convex-hull method: exact projection of a bounded polytope by support LPs.
 
-    ``tol`` (relative to the offsets' scale) is above HiGHS' feasibility tolerance, so an LP
-    optimum that only repeats a known vertex to solver accuracy does not count as growth."""
+    The LPs are solved in a frame centred at the Chebyshev centre and scaled to the set, and
+    ``tol`` is relative to that scale (above HiGHS' feasibility tolerance, so an LP optimum
+    that only repeats a known vertex to solver accuracy does not count as growth)."""
     F, g, _ = P._normalized
+    x0, sc = _frame(F, g)
+    h = (g - F @ x0) / sc
     k = len(keep)
-    scale = max(1.0, float(np.max(np.abs(g))))
+    scale = max(1.0, float(np.max(np.abs(h)))) if k < P.dim else 1.0
+    scale = min(scale, 1e3)
 
     def support_point(d: Array) -> tuple[Array, float]:
         c = np.zeros(P.dim)
         c[keep] = -d
-        res = solve_lp(c, F, g)
+        res = solve_lp(c, F, h)
         if res.status != "optimal" or res.x is None:  # bounded and nonempty: cannot happen
-            raise IcmpcError(f"project: a support LP returned {res.status}")
+            raise SolverError(f"project: a support LP returned {res.status}")
         return res.x[keep], -res.fun
+
+    def back(Fy: Array, gy: Array, Vy: Array) -> Polytope:
+        xk = x0[keep]
+        return _seal(Polytope(Fy, gy * sc + Fy @ xk), xk + sc * Vy)
 
     pts = [support_point(s * e)[0] for e in np.eye(k) for s in (1.0, -1.0)]
     if k == 1:
-        return Polytope.from_vertices(np.array(pts))
+        Y = np.array(pts)
+        return Polytope.from_vertices(x0[keep] + sc * Y)
     # make the inner set full-dimensional: query normals of its affine hull
     for _ in range(k):
         Pm = np.array(pts)
@@ -768,29 +1103,33 @@ def _project_by_lps(P: Polytope, keep: list[int], tol: float = 1e-7) -> Polytope
                 if abs((y - c) @ d) > tol * scale:
                     pts.append(y)
                     grew = True
-        if not grew:  # the projection is flat: the vertex route handles that exactly
-            return Polytope.from_vertices(P.vertices[:, keep])
+        if not grew:  # the projection is flat: the hull of the points found is it
+            return Polytope.from_vertices(x0[keep] + sc * np.array(pts))
     done: set[tuple[float, ...]] = set()
     while True:
         Fi, gi, Vi = _hull(np.array(pts))
         new = False
-        for f, h in zip(Fi, gi, strict=True):
-            key = tuple(np.round(np.concatenate([f, [h]]), 12))
+        for f, hh in zip(Fi, gi, strict=True):
+            key = tuple(np.round(np.concatenate([f, [hh]]), 12))
             if key in done:
                 continue
             y, val = support_point(f)
             known = np.min(np.linalg.norm(np.array(pts) - y, axis=1)) <= tol * scale
-            if val > h + tol * scale and not known:
+            if val > hh + tol * scale and not known:
                 pts.append(y)
                 new = True
             else:
                 done.add(key)
         if not new:
-            return _seal(Polytope(Fi, gi), Vi)
+            return back(Fi, gi, Vi)
 
 
 def _fourier_motzkin(P: Polytope, keep: list[int]) -> Polytope:
-    """Fourier–Motzkin elimination of the coordinates not in ``keep``."""
+    """Fourier–Motzkin elimination of the coordinates not in ``keep``.
+
+    A combined row whose entries cancel to rounding (relative to the two rows it comes from)
+    is cleaned to exact zeros, so that it cannot become a spurious facet; redundant rows are
+    removed after each step by the hull (bounded sets) or by one LP per row."""
     F, g, infeasible = P._normalized
     if infeasible:
         raise EmptySetError(f"project needs a nonempty polytope; {P!r} is empty")
@@ -804,7 +1143,10 @@ def _fourier_motzkin(P: Polytope, keep: list[int]) -> Polytope:
         if pos.any() and neg.any():
             Fp, gp = F[pos] / a[pos, None], g[pos] / a[pos]
             Fn, gn = F[neg] / -a[neg, None], g[neg] / -a[neg]
-            rows.append((Fp[:, None, :] + Fn[None, :, :]).reshape(-1, F.shape[1]))
+            comb = (Fp[:, None, :] + Fn[None, :, :]).reshape(-1, F.shape[1])
+            size = (np.abs(Fp)[:, None, :] + np.abs(Fn)[None, :, :]).reshape(-1, F.shape[1])
+            comb[np.abs(comb) <= 1e-13 * np.max(size, axis=1, keepdims=True)] = 0.0
+            rows.append(comb)
             offs.append((gp[:, None] + gn[None, :]).reshape(-1))
         F = np.delete(np.vstack(rows), k, axis=1)
         g = np.concatenate(offs)
@@ -819,9 +1161,18 @@ def _fourier_motzkin(P: Polytope, keep: list[int]) -> Polytope:
         F, g = _dedupe(F, g)
         Q = Polytope(F, g)
         if Q.is_bounded:
-            Q = Q.minimal()
+            try:
+                Q = Q.minimal()
+            except SolverError:  # qhull gave up: exact redundancy removal by LPs instead
+                Q = Polytope(*_lp_nonredundant(F, g))
         else:
             Q = Polytope(*_lp_nonredundant(F, g))
         F, g = Q._normalized[0], Q._normalized[1]
     order = [cols.index(c) for c in keep]
-    return Polytope(F[:, order], g).minimal()
+    R = Polytope(F[:, order], g)
+    try:
+        return R.minimal()
+    except SolverError:
+        if R.is_bounded:
+            return _project_by_lps(R, list(range(len(keep))))
+        raise

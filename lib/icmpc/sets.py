@@ -29,6 +29,7 @@ from functools import cached_property
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
+from ._check import as_float_array, nonneg_int, positive_float, positive_int, show
 from ._lp import solve_lp
 from .errors import ConvergenceError, DimensionError, EmptySetError, IcmpcError
 from .polytope import Polytope
@@ -58,16 +59,19 @@ DEFAULT_MAX_ITER = 500
 # ---------------------------------------------------------------------- input handling
 def _matrices(M: MatrixOrVertices, name: str) -> list[Array]:
     """A matrix, or a sequence of equally shaped matrices, as a list of float arrays."""
-    arr = np.asarray(M, dtype=float) if not isinstance(M, (list, tuple)) else None
-    if arr is not None and arr.ndim == 2:
-        mats = [arr]
-    else:
-        try:
-            mats = [np.asarray(Mi, dtype=float) for Mi in M]  # type: ignore[union-attr]
-        except TypeError as e:
-            raise DimensionError(f"{name} must be a matrix or a sequence of matrices") from e
-        if mats and mats[0].ndim == 1:  # a single matrix given as nested lists
-            mats = [np.asarray(M, dtype=float)]
+    what = "a matrix or a sequence of matrices of numbers"
+    if M is None or isinstance(M, (str, bytes)):
+        raise DimensionError(f"{name} must be {what}, got {show(M)}")
+    try:
+        arr = np.asarray(M, dtype=float) if not isinstance(M, (list, tuple)) else None
+        if arr is not None and arr.ndim == 2:
+            mats = [arr]
+        else:
+            mats = [as_float_array("", name, Mi, what) for Mi in M]  # type: ignore[union-attr]
+            if mats and mats[0].ndim == 1:  # a single matrix given as nested lists
+                mats = [as_float_array("", name, M, what)]
+    except (TypeError, ValueError) as e:
+        raise DimensionError(f"{name} must be {what}, got {show(M)}") from e
     if not mats:
         raise DimensionError(f"{name} is empty; give a matrix or a nonempty sequence of matrices")
     for i, Mi in enumerate(mats):
@@ -109,6 +113,10 @@ def _system(
     return As, Bs
 
 
+def _check_params(who: str, tol: float, max_iter: int) -> tuple[float, int]:
+    return positive_float(who, "tol", tol), positive_int(who, "max_iter", max_iter)
+
+
 def _check_set(S: Polytope, n: int, name: str) -> None:
     if not isinstance(S, Polytope):
         raise DimensionError(f"{name} must be a Polytope, got {type(S).__name__}")
@@ -125,7 +133,9 @@ def _disturbance(
         return None, None
     if not isinstance(W, Polytope):
         raise DimensionError(f"W must be a Polytope, got {type(W).__name__}")
-    D_ = np.eye(n) if D is None else np.asarray(D, dtype=float)
+    D_ = np.eye(n) if D is None else as_float_array("", "D", D, "a finite matrix")
+    if not np.all(np.isfinite(D_)):
+        raise DimensionError(f"D holds NaN or inf: {show(D_)}")
     if D_.ndim == 1 and D_.size == n and W.dim == 1:
         D_ = D_.reshape(n, 1)
     if D_.shape != (n, W.dim):
@@ -163,15 +173,26 @@ def _pre_rows(
     """
     F, g = _tightened(target, W, D)
     if Bs is None:
-        return np.vstack([F @ Ai for Ai in As]), np.tile(g, len(As))
+        return np.vstack([_product(F, Ai) for Ai in As]), np.tile(g, len(As))
     assert U is not None
     m = Bs[0].shape[1]
     Fu, gu, _ = U.minimal()._normalized
-    top = np.vstack([np.hstack([F @ Ai, F @ Bi]) for Ai, Bi in zip(As, Bs, strict=True)])
+    top = np.vstack(
+        [np.hstack([_product(F, Ai), _product(F, Bi)]) for Ai, Bi in zip(As, Bs, strict=True)]
+    )
     bottom = np.hstack([np.zeros((Fu.shape[0], As[0].shape[0])), Fu])
     if Fu.shape[1] != m:
         raise DimensionError(f"U lives in R^{U.dim} but B has {m} columns")
     return np.vstack([top, bottom]), np.concatenate([np.tile(g, len(As)), gu])
+
+
+def _product(F: Array, M: Array) -> Array:
+    """F @ M with entries that cancel to rounding (relative to |F| |M|) set to exact zero, so
+    that a row which is zero in exact arithmetic (a singular A_i) cannot become a spurious
+    facet once normalized."""
+    FM = F @ M
+    FM[np.abs(FM) <= 1e-13 * (np.abs(F) @ np.abs(M))] = 0.0
+    return FM
 
 
 def _pre_within(
@@ -262,10 +283,19 @@ def _outside_in(
     S = X.minimal()
     _check_nonempty(S, what, 0)
     S._require(what)
+    r_X = S.chebyshev_center()[1]
     change = float("inf")
     for k in range(1, max_iter + 1):
         S_next = _pre_within(S, S, As, Bs, U, W, D)
         _check_nonempty(S_next, what, k)
+        if not S_next.is_full_dimensional or S_next.chebyshev_center()[1] < 1e-6 * r_X:
+            raise EmptySetError(
+                f"{what}: the iterates shrink to a lower-dimensional set (at iteration {k} the "
+                f"largest ball inside has radius {S_next.chebyshev_center()[1]:.3g}, against "
+                f"{r_X:.3g} for X): no full-dimensional invariant set exists in X, only the "
+                "origin or a lower-dimensional one (the dynamics are unstable in some direction); "
+                "stabilize them first (e.g. with a feedback u = K x)"
+            )
         change = _gap(S, S_next)
         S = S_next
         if change <= tol:
@@ -301,6 +331,7 @@ def max_invariant_set(
     ConvergenceError
         If ``max_iter`` iterations do not converge (e.g. an unstable A).
     """
+    tol, max_iter = _check_params("max_invariant_set", tol, max_iter)
     As, _ = _system(A)
     n = As[0].shape[0]
     _check_set(X, n, "X")
@@ -326,14 +357,17 @@ def lqr_invariant_set(
 
         X_c = \{x : F_x x \le g_x,\ F_u K x \le g_u\} \quad \text{(A.4)}.
     """
+    tol, max_iter = _check_params("lqr_invariant_set", tol, max_iter)
     As, Bs = _system(A, B)
     assert Bs is not None
     n, m = Bs[0].shape
-    K_ = np.asarray(K, dtype=float).reshape(m, n) if np.size(K) == m * n else None
-    if K_ is None or not np.all(np.isfinite(K_)):
+    K0 = as_float_array("lqr_invariant_set", "K", K, f"a finite ({m}, {n}) gain for u = K x")
+    if K0.size != m * n or not np.all(np.isfinite(K0)):
         raise DimensionError(
-            f"K must be finite with shape ({m}, {n}) for u = K x, got {np.shape(K)}"
+            f"lqr_invariant_set: K must be finite with shape ({m}, {n}) for u = K x, got "
+            f"{show(K0)} of shape {K0.shape}"
         )
+    K_ = K0.reshape(m, n)
     _check_set(X, n, "X")
     _check_set(U, m, "U")
     Xc = X.intersect(U.preimage(K_))
@@ -355,14 +389,15 @@ def controllable_sets(
 ) -> list[Polytope]:
     r"""The sequence :math:`C_0 = \Omega, C_1, \dots, C_N` of :func:`controllable_set`
     (Algorithms 4 and 6); shorter than N + 1 when the recursion converged earlier."""
+    tol, max_iter = _check_params("controllable_set", tol, max_iter)
+    if N is not None:
+        N = nonneg_int("controllable_set", "N", N)
     As, Bs = _system(A, B)
     assert Bs is not None
     n, m = Bs[0].shape
     _check_set(X, n, "X")
     _check_set(U, m, "U")
     _check_set(target, n, "target")
-    if N is not None and (int(N) != N or N < 0):
-        raise DimensionError(f"N must be a nonnegative integer (or None for convergence), got {N}")
     Wp, Dp = _disturbance(W, D, n)
     C = target.intersect(X).minimal()
     _check_nonempty(C, "controllable_set (target ∩ X)", 0)
@@ -427,6 +462,7 @@ def max_controlled_invariant_set(
 
     stopping when :math:`K_k \subseteq K_{k+1}` within ``tol`` (Appendix A.1, last remark of
     Algorithm 4)."""
+    tol, max_iter = _check_params("max_controlled_invariant_set", tol, max_iter)
     As, Bs = _system(A, B)
     assert Bs is not None
     n, m = Bs[0].shape
@@ -465,10 +501,12 @@ class LiftedSet:
 
     def contains(self, x: ArrayLike, tol: float = 1e-9) -> bool:
         """Whether some input sequence U_N makes (x, U_N) feasible (one LP)."""
-        x_ = np.asarray(x, dtype=float).reshape(-1)
-        if x_.shape != (self.n,):
+        x_ = as_float_array("LiftedSet.contains", "x", x, f"a vector of length {self.n}")
+        x_ = x_.reshape(-1)
+        if x_.shape != (self.n,) or not np.all(np.isfinite(x_)):
             raise DimensionError(
-                f"LiftedSet.contains expects a state of shape ({self.n},), got {np.shape(x)}"
+                f"LiftedSet.contains: x must be a finite vector of length {self.n}, got "
+                f"{show(x_.tolist())}"
             )
         Fx, Fu = self.F_N[:, : self.n], self.F_N[:, self.n :]
         norms = np.linalg.norm(self.F_N, axis=1)
@@ -512,9 +550,7 @@ def lifted_controllable_set(
     _check_set(X, n, "X")
     _check_set(U, m, "U")
     _check_set(target, n, "target")
-    if int(N) != N or N < 1:
-        raise DimensionError(f"N must be a positive integer, got {N}")
-    N = int(N)
+    N = positive_int("lifted_controllable_set", "N", N)
     Fx, gx, _ = X.minimal()._normalized
     Fo, go, _ = target.minimal()._normalized
     Fu, gu, _ = U.minimal()._normalized
