@@ -335,3 +335,161 @@ def test_support_of_intersection_and_maps(P, Q, D):
         )
     # preimage of the image is the set itself
     assert P.affine_map(M).preimage(M).equals(P, tol=1e-7)
+
+
+# ---------------------------------------------------------------- scale invariance (issue 10)
+def _unit_shape(kind: str, n: int) -> tuple[np.ndarray, np.ndarray, np.ndarray, float]:
+    """(F0, g0, V0, volume0) of the unit box [-1, 1]^n or of a simplex with the origin inside
+    (conv{0, e_1, .., e_n} shifted by its centroid)."""
+    if kind == "box":
+        F0 = np.vstack([np.eye(n), -np.eye(n)])
+        g0 = np.ones(2 * n)
+        V0 = np.array(np.meshgrid(*[[-1.0, 1.0]] * n)).reshape(n, -1).T
+        return F0, g0, V0, 2.0**n
+    V0 = np.vstack([np.zeros(n), np.eye(n)])
+    V0 = V0 - V0.mean(axis=0)
+    F0 = np.vstack([-np.eye(n), np.ones((1, n))])
+    c = np.full(n, 1.0 / (n + 1))  # the centroid that was subtracted
+    g0 = np.concatenate([c, [1.0 - n / (n + 1)]])
+    return F0, g0, V0, 1.0 / math.factorial(n)
+
+
+@st.composite
+def scaled_shapes(draw):
+    """A box or simplex t + s P0 with s in [1e-8, 1e8] and |t| up to 1e10, given by rows scaled
+    by random factors in [1e-100, 1e100]. The offset is capped at 1e6 s: beyond that the data
+    itself (F x <= g with g ~ |t|) has fewer than ~10 digits left for the set's shape."""
+    kind = draw(st.sampled_from(["box", "simplex"]))
+    n = draw(st.integers(2, 3))
+    s = 10.0 ** draw(st.floats(-8, 8))
+    tmax = min(1e10, 1e6 * s)
+    t = (
+        np.array([draw(st.floats(-1, 1)) for _ in range(n)])
+        * tmax
+        * draw(st.sampled_from([0.0, 1e-3, 1.0]))
+    )
+    F0, g0, V0, vol0 = _unit_shape(kind, n)
+    k = 10.0 ** np.array([draw(st.floats(-100, 100)) for _ in range(F0.shape[0])])
+    F = F0 * k[:, None]
+    g = (s * g0 + F0 @ t) * k
+    return Polytope(F, g), (kind, n, s, t, F0, g0, V0, vol0)
+
+
+def _assert_same_points(V: np.ndarray, W: np.ndarray, atol: float) -> None:
+    """The rows of V and W are the same points (a one-to-one match within atol)."""
+    assert V.shape == W.shape
+    dist = np.max(np.abs(V[:, None, :] - W[None, :, :]), axis=2)
+    assert np.all(dist.min(axis=1) <= atol), dist.min(axis=1)
+    assert np.all(dist.min(axis=0) <= atol), dist.min(axis=0)
+    assert len(set(np.argmin(dist, axis=1).tolist())) == V.shape[0]
+
+
+@SETTINGS
+@given(scaled_shapes())
+def test_scaled_translated_shapes_transform_exactly(case):
+    P, (kind, n, s, t, F0, g0, V0, vol0) = case
+    # tolerance: relative to the size, plus the rounding of the offset
+    atol = 1e-9 * s + 1e-14 * float(np.max(np.abs(t)))
+    V = P.vertices
+    assert V.shape == V0.shape, (kind, n, s, t)
+    _assert_same_points(V, t + s * V0, atol)
+    assert P.volume == pytest.approx(vol0 * s**n, rel=1e-7)
+    M = P.minimal()
+    assert M.n_constraints == F0.shape[0]
+    assert M.is_full_dimensional and P.is_bounded
+    # support: h_{t + sP0}(d) = d.t + s h_{P0}(d)
+    rng = np.random.default_rng(0)
+    D = rng.normal(size=(5, n))
+    hs = np.asarray(P.support(D))
+    np.testing.assert_allclose(
+        hs, D @ t + s * np.max(D @ V0.T, axis=1), rtol=0, atol=atol * 10 * np.max(np.abs(D))
+    )
+    # contains: a point inside and one outside by 1e-3 of the size
+    inner = t + s * 0.5 * V0[0]
+    assert P.contains(inner)
+    f = F0[0] / np.linalg.norm(F0[0])
+    outer = t + s * (V0 @ f).max() * f + 1e-3 * s * f
+    assert not P.contains(outer)
+    # equals: the same set from unit rows, but not a set grown by 1e-4 of the size
+    Q = Polytope(F0, s * g0 + F0 @ t)
+    assert P.equals(Q) and Q.equals(P)
+    bigger = Polytope(F0, s * g0 * (1 + 1e-4) + F0 @ t)
+    assert not P.equals(bigger)
+    assert bigger.contains_set(P)
+    # a redundant row pushed out by 1e-3 of the size is dropped by the minimal form
+    R = Polytope(np.vstack([P.F, F0[:1]]), np.concatenate([P.g, [s * g0[0] * 1.001 + F0[0] @ t]]))
+    assert R.minimal().n_constraints == F0.shape[0]
+
+
+@SETTINGS
+@given(st.sampled_from(["box", "simplex"]), st.integers(2, 3), st.floats(-8, 8))
+def test_gauge_of_scaled_shapes(kind, n, e):
+    """Sets around the origin: the gauge is positively homogeneous of degree -1 in the scale."""
+    s = 10.0**e
+    F0, g0, V0, _ = _unit_shape(kind, n)
+    P0, P = Polytope(F0, g0), Polytope(F0 * 1e-7, s * g0 * 1e-7)
+    X = np.random.default_rng(1).normal(size=(20, n))
+    np.testing.assert_allclose(P.gauge(s * X), P0.gauge(X), rtol=1e-12)
+    assert np.all(P.gauge(s * V0) == pytest.approx(1.0, rel=1e-12))
+
+
+@pytest.mark.parametrize("h", [1e-9, 1e-12, 1e-15])
+def test_tiny_boxes_are_full_dimensional(h):
+    P = Polytope.from_box(-h * np.ones(3), h * np.ones(3))
+    assert P.is_full_dimensional
+    assert P.volume == pytest.approx(8 * h**3, rel=1e-9)
+    assert P.vertices.shape == (8, 3)
+
+
+@pytest.mark.parametrize("offset", [1e6, 1e10, 1e12])
+def test_unit_box_far_away(offset):
+    P = Polytope.from_box(offset + np.array([-1.0, -1.0]), offset + np.array([1.0, 1.0]))
+    assert P.vertices.shape == (4, 2)
+    assert P.volume == pytest.approx(4.0, rel=1e-6)
+    B3 = Polytope.from_box(offset - np.ones(3), offset + np.ones(3))
+    assert B3.vertices.shape == (8, 3)
+    assert B3.volume == pytest.approx(8.0, rel=1e-6)
+
+
+@pytest.mark.parametrize("k", [1e-300, 1e-15, 1e200, 1e300])
+def test_row_scaling_does_not_change_the_set(k):
+    B = Polytope.from_box(-np.ones(3), np.ones(3))
+    P = Polytope(B.F * k, B.g * k)
+    assert P.is_bounded
+    assert P.volume == pytest.approx(8.0)
+    assert P.equals(B)
+
+
+def test_segment_far_away_is_flat():
+    seg = Polytope.from_vertices([[1e8, 1e8], [1e8 + 1, 1e8 + 1]])
+    assert not seg.is_full_dimensional
+    assert seg.vertices.shape == (2, 2)
+    assert seg.volume == 0.0
+
+
+def test_qhull_failure_falls_back(monkeypatch):
+    """When qhull's halfspace intersection and hull both fail (forced here), vertices and the
+    projection come from the support-LP route, exactly, and no qhull error escapes."""
+    import icmpc.polytope as pm
+
+    cube = Polytope.from_box([-1, -2, -3], [1, 2, 3])
+    lifted = cube.intersect(Polytope(np.array([[1.0, 1.0, 1.0]]), np.array([2.0])))
+    expected_V = brute_vertices(np.asarray(lifted.F), np.asarray(lifted.g))
+
+    def broken(*args, **kwargs):
+        raise pm.QhullError("QH6271 qhull topology error (forced by the test)")
+
+    monkeypatch.setattr(pm, "HalfspaceIntersection", broken)
+    fresh = Polytope(lifted.F, lifted.g)
+    V = fresh.vertices
+    assert V.shape == expected_V.shape
+    _assert_same_points(V, expected_V, 1e-7)
+    proj = Polytope(lifted.F, lifted.g).project([0, 1])
+    for d in np.random.default_rng(2).normal(size=(10, 2)):
+        full = np.array([d[0], d[1], 0.0])
+        assert proj.support(d) == pytest.approx(
+            lp_max(full, np.asarray(lifted.F), np.asarray(lifted.g)), abs=1e-7
+        )
+    monkeypatch.setattr(pm, "ConvexHull", broken)
+    with pytest.raises(pm.SolverError, match="qhull"):
+        Polytope(lifted.F, lifted.g).vertices  # noqa: B018

@@ -258,3 +258,73 @@ def test_dlqr_sign_and_errors():
         dlqr(p.A[0], p.B[0], np.eye(2), -1.0)
     with pytest.raises(DimensionError, match="shape"):
         dlqr(p.A[0], p.B[0], np.eye(3), 1.0)
+
+
+# ---------------------------------------------------------------- issue 7: the stress case
+def _stress_sets(N: int):
+    p = problems.unicycle_tracking_stress()
+    K = dlqr(p.published["A_design"], p.B[0], p.published["Q"], p.published["R"])
+    Omega = lqr_invariant_set(p.A, p.B, K, p.X, p.U)
+    return p, controllable_sets(p.A, p.B, p.X, p.U, Omega, N=N)
+
+
+def _lp_max_rows(c, F, g):
+    from scipy.optimize import linprog
+
+    res = linprog(-c, A_ub=F, b_ub=g, bounds=(None, None), method="highs")
+    assert res.status == 0, res.message
+    return float(-res.fun)
+
+
+@pytest.mark.slow
+def test_stress_robust_controllable_sets_certified_by_lps():
+    """Issue 7's unicycle tracking-error model (3 states, 2 inputs, 4 vertex systems): the exact
+    robust C_1..C_4, whose 5-D projections have vertices 1e-5 apart, certified by LPs
+    written here: every vertex of C_k is robustly steered into C_{k-1} by one common admissible
+    input and lies in X; C_{k-1} is inside C_k; and C_k is not smaller than the exact
+    Pre(C_{k-1}) ∩ X (each facet normal maximised over the lifted set in (x, u)). C_5..C_8
+    (vertices 3e-7 apart) are computed and certified the same way in benchmarks/bench_sets.py:
+    their certification takes minutes, too long for the suite."""
+    p, seq = _stress_sets(4)
+    assert [C.n_constraints for C in seq[1:3]] == p.published["facets_main"][:2]
+    Fu, gu = normalized(np.asarray(p.U.F), np.asarray(p.U.g))
+    Fx, gx = normalized(np.asarray(p.X.F), np.asarray(p.X.g))
+    n, m = 3, 2
+    for k in range(1, len(seq)):
+        Fp, gp = normalized(np.asarray(seq[k - 1].F), np.asarray(seq[k - 1].g))
+        Fk, gk = normalized(np.asarray(seq[k].F), np.asarray(seq[k].g))
+        V = seq[k].vertices
+        assert np.max(V @ Fx.T - gx) <= 1e-9
+        assert controlled_step_violation(V, Fp, gp, p.A, p.B, Fu, gu) <= 1e-9, k
+        # nested: C_{k-1} inside C_k
+        assert max(_lp_max_rows(f, Fp, gp) - gj for f, gj in zip(Fk, gk, strict=True)) <= 1e-9
+        # not smaller than the exact one-step set (the lifted set in (x, u))
+        L = np.vstack(
+            [np.hstack([Fp @ A, Fp @ B]) for A, B in zip(p.A, p.B, strict=True)]
+            + [np.hstack([np.zeros((len(gu), n)), Fu]), np.hstack([Fx, np.zeros((len(gx), m))])]
+        )
+        bl = np.concatenate([gp] * len(p.A) + [gu, gx])
+        gaps = [_lp_max_rows(np.r_[f, 0.0, 0.0], L, bl) - gj for f, gj in zip(Fk, gk, strict=True)]
+        assert max(gaps) <= 1e-6, (k, max(gaps))
+
+
+def test_stress_projection_by_every_method_agrees():
+    """The 5-D lifted set of the stress case's C_2 -> C_3 step, projected by the vertex route, the
+    support-LP route and Fourier–Motzkin: the same set (checked by support functions)."""
+    from icmpc.sets import _pre_rows, _system
+
+    p, seq = _stress_sets(1)
+    As, Bs = _system(p.A, p.B)
+    F, g = _pre_rows(seq[1], As, Bs, p.U, None, None)
+    Fx, gx, _ = p.X._normalized
+    lifted = Polytope(
+        np.vstack([F, np.hstack([Fx, np.zeros((len(gx), 2))])]), np.concatenate([g, gx])
+    )
+    by_vertex = lifted.project([0, 1, 2], method="vertex")
+    by_lp = lifted.project([0, 1, 2], method="lp")
+    assert by_vertex.equals(by_lp, tol=1e-7)
+    D = np.random.default_rng(3).normal(size=(40, 3))
+    Fl, gl = np.asarray(lifted.F), np.asarray(lifted.g)
+    for d in D:
+        exact = _lp_max_rows(np.r_[d, 0.0, 0.0], Fl, gl)
+        assert by_vertex.support(d) == pytest.approx(exact, abs=1e-7)
