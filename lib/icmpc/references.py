@@ -21,6 +21,7 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
+from ._check import as_float_array, finite_vector, positive_float, real_float, show
 from .errors import DimensionError
 
 __all__ = [
@@ -67,9 +68,12 @@ class Reference(ABC):
 
     def sample(self, t: ArrayLike) -> RefSamples:
         """Samples at the times ``t`` (a scalar or an increasing array)."""
-        tt = np.atleast_1d(np.asarray(t, dtype=float))
+        who = f"{type(self).__name__}.sample"
+        tt = np.atleast_1d(as_float_array(who, "t", t, "a finite time or array of times"))
+        if tt.ndim != 1:
+            raise DimensionError(f"{who}: t must be a scalar or a 1-D array, got shape {tt.shape}")
         if not np.all(np.isfinite(tt)):
-            raise DimensionError("reference sample times must be finite")
+            raise DimensionError(f"{who}: t must be finite times, got {show(tt)}")
         x, y, dx, dy, ddx, ddy = self._derivatives(tt)
         v = np.hypot(dx, dy)
         if np.any(v <= 1e-12):
@@ -78,14 +82,26 @@ class Reference(ABC):
                 f"{type(self).__name__} has zero speed at t={tt[k]:.4g}: its heading is undefined"
             )
         theta = np.unwrap(np.arctan2(dy, dx))
-        omega = (dx * ddy - dy * ddx) / v**2
+        with np.errstate(all="ignore"):
+            omega = (dx * ddy - dy * ddx) / v**2
+        if not all(np.all(np.isfinite(a)) for a in (x, y, theta, v, omega)):
+            raise DimensionError(
+                f"{who}: the reference overflows at these times (t up to {np.max(np.abs(tt)):.3g}); "
+                "use smaller times or parameters"
+            )
         return RefSamples(tt, x, y, theta, v, omega)
 
 
-def _positive(name: str, value: float) -> float:
-    if not np.isfinite(value) or value <= 0:
-        raise DimensionError(f"{name} must be a finite positive number, got {value}")
-    return float(value)
+def _positive(name: str, value: float, who: str = "") -> float:
+    return positive_float(who, name, value)
+
+
+def _real(name: str, value: float, who: str = "") -> float:
+    return real_float(who, name, value)
+
+
+def _point(name: str, value: tuple[float, float], who: str = "") -> None:
+    finite_vector(who, name, value, 2)
 
 
 @dataclass(frozen=True)
@@ -97,7 +113,9 @@ class StraightLine(Reference):
     start: tuple[float, float] = (0.0, 0.0)
 
     def __post_init__(self) -> None:
-        _positive("speed", self.speed)
+        _positive("speed", self.speed, "StraightLine")
+        _real("heading", self.heading, "StraightLine")
+        _point("start", self.start, "StraightLine")
 
     def _derivatives(self, t: Array) -> tuple[Array, Array, Array, Array, Array, Array]:
         c, s = np.cos(self.heading), np.sin(self.heading)
@@ -123,8 +141,10 @@ class Circle(Reference):
     phase: float = -np.pi / 2
 
     def __post_init__(self) -> None:
-        _positive("radius", self.radius)
-        _positive("speed", self.speed)
+        _positive("radius", self.radius, "Circle")
+        _positive("speed", self.speed, "Circle")
+        _point("center", self.center, "Circle")
+        _real("phase", self.phase, "Circle")
 
     def _derivatives(self, t: Array) -> tuple[Array, Array, Array, Array, Array, Array]:
         w = self.speed / self.radius
@@ -149,8 +169,8 @@ class FigureEight(Reference):
     period: float = 40.0
 
     def __post_init__(self) -> None:
-        _positive("size", self.size)
-        _positive("period", self.period)
+        _positive("size", self.size, "FigureEight")
+        _positive("period", self.period, "FigureEight")
 
     def _derivatives(self, t: Array) -> tuple[Array, Array, Array, Array, Array, Array]:
         W = 2 * np.pi / self.period
@@ -175,8 +195,9 @@ class Sinusoid(Reference):
     wavelength: float = 10.0
 
     def __post_init__(self) -> None:
-        _positive("speed", self.speed)
-        _positive("wavelength", self.wavelength)
+        _positive("speed", self.speed, "Sinusoid")
+        _real("amplitude", self.amplitude, "Sinusoid")
+        _positive("wavelength", self.wavelength, "Sinusoid")
 
     def _derivatives(self, t: Array) -> tuple[Array, Array, Array, Array, Array, Array]:
         k = 2 * np.pi / self.wavelength
@@ -202,8 +223,8 @@ _KINDS: dict[str, type[Reference]] = {
 
 def make_reference(kind: str, **params: float) -> Reference:
     """A reference by name (``straight_line``, ``circle``, ``figure_eight``, ``sinusoid``)."""
-    if kind not in _KINDS:
-        raise DimensionError(f"unknown reference {kind!r}; choose one of {sorted(_KINDS)}")
+    if not isinstance(kind, str) or kind not in _KINDS:
+        raise DimensionError(f"unknown reference {show(kind)}; choose one of {sorted(_KINDS)}")
     try:
         return _KINDS[kind](**params)
     except TypeError as e:

@@ -24,6 +24,14 @@ from typing import Any, Literal, Protocol
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
+from ._check import (
+    as_float_array,
+    finite_vector,
+    nonneg_int,
+    one_of,
+    positive_float,
+    positive_int,
+)
 from .control.base import ICResult, MPCResult
 from .control.mpc import MPC
 from .errors import DimensionError, InfeasibleError
@@ -91,11 +99,18 @@ def simulate_linear(
     With several vertex systems, :math:`(A_k, B_k) = \sum_i \alpha_{i,k} (A_i, B_i)` (1.12):
     ``alpha`` is an array (steps, q) of convex weights, ``"random"`` (uniform on the simplex,
     seeded), or ``None`` (the first vertex system, nominal)."""
+    who = "simulate_linear"
+    if not callable(getattr(ctrl, "control", None)):
+        raise DimensionError(
+            f"{who}: ctrl must have a control(x) method, got {type(ctrl).__name__}"
+        )
     As, Bs = _system(A, B)
     assert Bs is not None
     q = len(As)
-    if int(steps) != steps or steps < 1:
-        raise DimensionError(f"steps must be a positive integer, got {steps}")
+    steps = positive_int(who, "steps", steps)
+    dt = positive_float(who, "dt", dt)
+    seed = nonneg_int(who, "seed", seed)
+    x0 = finite_vector(who, "x0", x0, As[0].shape[0])
     if alpha is None:
         W = np.zeros((steps, q))
         W[:, 0] = 1.0
@@ -104,8 +119,13 @@ def simulate_linear(
             raise DimensionError(f"alpha must be an array, 'random' or None, got {alpha!r}")
         W = np.random.default_rng(seed).dirichlet(np.ones(q), size=steps)
     else:
-        W = np.asarray(alpha, dtype=float)
-        if W.shape != (steps, q) or np.any(W < -1e-12) or not np.allclose(W.sum(axis=1), 1.0):
+        W = as_float_array(who, "alpha", alpha, f"convex weights of shape ({steps}, {q})")
+        if (
+            W.shape != (steps, q)
+            or not np.all(np.isfinite(W))
+            or np.any(W < -1e-12)
+            or not np.allclose(W.sum(axis=1), 1.0)
+        ):
             raise DimensionError(f"alpha must be convex weights of shape ({steps}, {q})")
     x = np.asarray(x0, dtype=float).reshape(-1)
     xs = [x]
@@ -169,10 +189,20 @@ def simulate_tracking(
       drives at the constant ``speed`` (default: the reference speed), the v of (1.4). The
       reference must then be a :class:`~icmpc.references.StraightLine`.
     """
-    if int(steps) != steps or steps < 1:
-        raise DimensionError(f"steps must be a positive integer, got {steps}")
-    if on_infeasible not in ("raise", "freeze"):
-        raise DimensionError(f"on_infeasible must be 'raise' or 'freeze', got {on_infeasible!r}")
+    who = "simulate_tracking"
+    steps = positive_int(who, "steps", steps)
+    dt = positive_float(who, "dt", dt)
+    one_of(who, "on_infeasible", on_infeasible, ("raise", "freeze"))
+    if not isinstance(reference, Reference):
+        raise DimensionError(
+            f"{who}: reference must be a Reference (StraightLine, Circle, ...), got "
+            f"{type(reference).__name__}"
+        )
+    if not callable(getattr(ctrl, "control", None)):
+        raise DimensionError(f"{who}: ctrl must have a control method, got {type(ctrl).__name__}")
+    pose0 = finite_vector(who, "pose0 (x, y, theta)", pose0, 3)
+    if speed is not None:
+        speed = positive_float(who, "speed", speed)
     is_mpc = isinstance(ctrl, MPC)
     if not is_mpc and not isinstance(reference, StraightLine):
         raise DimensionError(

@@ -11,6 +11,7 @@ import numpy as np
 import qpsolvers
 from numpy.typing import ArrayLike, NDArray
 
+from .._check import finite_matrix, finite_vector, one_of, positive_float, positive_int, show
 from ..errors import DimensionError, InfeasibleError, SolverError
 from ..models import tracking_error_prediction
 from ..references import RefSamples
@@ -146,48 +147,54 @@ class MPC:
         solver_options: dict[str, Any] | None = None,
         frame: Literal["world", "robot"] = "world",
     ) -> None:
-        if frame not in ("world", "robot"):
-            raise DimensionError(
-                f"frame must be 'world' (the seed's error) or 'robot', got {frame!r}"
-            )
-        self.frame = frame
-        if int(N) != N or N < 1:
-            raise DimensionError(f"the horizon N must be a positive integer, got {N}")
-        if prediction not in ("frozen", "time-varying"):
-            raise DimensionError(
-                f"prediction must be 'frozen' (MPC1) or 'time-varying' (MPC2), got {prediction!r}"
-            )
-        if not np.isfinite(dt) or dt <= 0:
-            raise DimensionError(f"dt must be a finite positive number, got {dt}")
-        if solver not in qpsolvers.available_solvers:
+        who = "MPC"
+        self.frame = one_of(who, "frame", frame, ("world", "robot"))
+        N = positive_int(who, "the horizon N", N)
+        prediction = one_of(  # type: ignore[assignment]
+            who, "prediction", prediction, ("frozen", "time-varying")
+        )
+        dt = positive_float(who, "dt", dt)
+        if not isinstance(solver, str) or solver not in qpsolvers.available_solvers:
             raise SolverError(
-                f"QP solver {solver!r} is not installed; installed: {sorted(qpsolvers.available_solvers)}"
+                f"QP solver {show(solver)} is not installed; installed: "
+                f"{sorted(qpsolvers.available_solvers)}"
+            )
+        if solver_options is not None and not isinstance(solver_options, dict):
+            raise DimensionError(
+                f"MPC: solver_options must be a dict of solver settings, got {show(solver_options)}"
             )
         n, m = 3, 2
-        Q_ = np.asarray(Q, dtype=float)
-        R_ = np.asarray(R, dtype=float)
-        P_ = Q_ if P is None else np.asarray(P, dtype=float)
-        for name, M, k in (("Q", Q_, n), ("R", R_, m), ("P", P_, n)):
-            if M.shape != (k, k) or not np.all(np.isfinite(M)):
-                raise DimensionError(f"{name} must be a finite {k}x{k} matrix, got shape {M.shape}")
+        Q_ = finite_matrix(who, "Q", Q, n, n)
+        R_ = finite_matrix(who, "R", R, m, m)
+        P_ = Q_ if P is None else finite_matrix(who, "P", P, n, n)
+        for name, M in (("Q", Q_), ("R", R_), ("P", P_)):
             if not np.allclose(M, M.T):
-                raise DimensionError(f"{name} must be symmetric")
+                raise DimensionError(f"MPC: {name} must be symmetric, got {show(M)}")
         if np.min(np.linalg.eigvalsh(Q_)) < -1e-12 or np.min(np.linalg.eigvalsh(P_)) < -1e-12:
-            raise DimensionError("Q and P must be positive semidefinite")
+            raise DimensionError("MPC: Q and P must be positive semidefinite")
         if np.min(np.linalg.eigvalsh(R_)) <= 0:
             raise DimensionError(
-                f"R must be positive definite; its smallest eigenvalue is {np.min(np.linalg.eigvalsh(R_)):.3g}"
+                f"MPC: R must be positive definite; its smallest eigenvalue is {np.min(np.linalg.eigvalsh(R_)):.3g}"
             )
         self.dt, self.N, self.prediction, self.solver = float(dt), int(N), prediction, solver
         self.solver_options = dict(solver_options or {})
         self.n, self.m = n, m
-        self.u_min = np.asarray(u_min, dtype=float).reshape(m)
-        self.u_max = np.asarray(u_max, dtype=float).reshape(m)
+        self.u_min = finite_vector(who, "u_min", u_min, m)
+        self.u_max = finite_vector(who, "u_max", u_max, m)
         if np.any(self.u_min > self.u_max):
-            raise DimensionError(f"need u_min <= u_max, got {self.u_min} and {self.u_max}")
-        self.e_max = None if e_max is None else np.asarray(e_max, dtype=float).reshape(n)
+            raise DimensionError(
+                f"MPC: need u_min <= u_max, got u_min = {show(self.u_min.tolist())} and "
+                f"u_max = {show(self.u_max.tolist())}"
+            )
+        self.e_max = None if e_max is None else finite_vector(who, "e_max", e_max, n)
         if self.e_max is not None and np.any(self.e_max <= 0):
-            raise DimensionError(f"e_max must be positive, got {self.e_max}")
+            raise DimensionError(
+                f"MPC: e_max must be positive (one bound per error coordinate), got "
+                f"{show(self.e_max.tolist())}"
+            )
+        if not isinstance(soft_state, (bool, np.bool_)):
+            raise DimensionError(f"MPC: soft_state must be True or False, got {show(soft_state)}")
+        slack_weight = positive_float(who, "slack_weight", slack_weight)
         self.soft_state, self.rho = bool(soft_state), float(slack_weight)
         Nn, Nm = self.N * n, self.N * m
         Qbar = np.zeros((self.N, n, n))
@@ -215,9 +222,14 @@ class MPC:
         """Input (v, omega) for the robot pose (x, y, theta), given the reference samples
         from the current step on (at least N of them for MPC2)."""
         t0 = time.perf_counter()
-        xi = np.asarray(pose, dtype=float).reshape(-1)
-        if xi.shape != (3,) or not all(math.isfinite(v) for v in xi):
-            raise DimensionError(f"MPC.control expects a finite pose (x, y, theta), got {pose!r}")
+        xi = finite_vector("MPC.control", "pose (x, y, theta)", pose, 3)
+        if not isinstance(ref, RefSamples):
+            raise DimensionError(
+                f"MPC.control: ref must be RefSamples (from Reference.sample), got "
+                f"{type(ref).__name__}"
+            )
+        if step is not None and (isinstance(step, bool) or not isinstance(step, (int, np.integer))):
+            raise DimensionError(f"MPC.control: step must be an integer or None, got {show(step)}")
         dth = (float(xi[2] - ref.theta[0]) + math.pi) % (2 * math.pi) - math.pi  # wrapped
         dx, dy = xi[0] - ref.x[0], xi[1] - ref.y[0]
         th, vr, ur = self.window(ref)
@@ -264,6 +276,12 @@ class MPC:
                 f"MPC{where}: the QP is infeasible: the state-error bounds |e| <= {self.e_max} "
                 f"cannot be met over the horizon from e0 = {np.array2string(e0, precision=4)} "
                 "with the input bounds (use soft_state=True, or freeze the reference)"
+            )
+        if not np.all(np.isfinite(z)):
+            where = "" if step is None else f" at step {step}"
+            raise SolverError(
+                f"MPC{where}: QP solver {self.solver!r} returned a non-finite solution; check "
+                "the scaling of Q, R, P and slack_weight"
             )
         du = z[: self._Nm]
         Qpe = np.matmul(self._Qdiag, pe.reshape(N, n, 1)).reshape(-1)
