@@ -768,7 +768,8 @@ class Polytope:
             If the origin is not in the interior of the set.
         """
         X2, single = self._points(x, "gauge", "x")
-        out = np.maximum(0.0, np.max(X2 @ self._gauge_matrix.T, axis=1))
+        with np.errstate(over="ignore", invalid="ignore"):
+            out = np.maximum(0.0, np.max(X2 @ self._gauge_matrix.T, axis=1))
         if not np.all(np.isfinite(out)):
             raise DimensionError(
                 f"gauge: x = {show(X2.tolist())} is too large for float arithmetic against {self!r}"
@@ -848,7 +849,8 @@ class Polytope:
         r""":math:`\lambda P = \{x : F x \le \lambda g\}` for :math:`\lambda > 0`."""
         lam_ = positive_float("scale", "lam", lam)
         F, g = self._rows()
-        gl = lam_ * g
+        with np.errstate(over="ignore"):
+            gl = lam_ * g
         if not np.all(np.isfinite(gl)):
             raise DimensionError(f"scale: lam = {lam_:g} makes the offsets overflow")
         return Polytope(F, gl)

@@ -74,8 +74,9 @@ class Reference(ABC):
             raise DimensionError(f"{who}: t must be a scalar or a 1-D array, got shape {tt.shape}")
         if not np.all(np.isfinite(tt)):
             raise DimensionError(f"{who}: t must be finite times, got {show(tt)}")
-        x, y, dx, dy, ddx, ddy = self._derivatives(tt)
-        v = np.hypot(dx, dy)
+        with np.errstate(all="ignore"):
+            x, y, dx, dy, ddx, ddy = self._derivatives(tt)
+            v = np.hypot(dx, dy)
         if np.any(v <= 1e-12):
             k = int(np.argmin(v))
             raise DimensionError(
