@@ -33,6 +33,7 @@ from icmpc.models import polytopic_error_model, seed_constraints, straight_line_
 from icmpc.sets import controllable_set, lqr_invariant_set, max_controlled_invariant_set
 
 RESULTS = Path(__file__).parent / "results" / "sets.json"
+STRESS_RESULTS = Path(__file__).parent / "results" / "sets_stress.json"
 
 
 def timed(fn: Callable[[], object], repeats: int) -> tuple[list[float], object]:
@@ -88,11 +89,145 @@ def random_system(n: int, seed: int) -> tuple[np.ndarray, np.ndarray]:
             return A, B
 
 
+def stress_problem() -> tuple[list[np.ndarray], list[np.ndarray], Polytope, Polytope, np.ndarray]:
+    """Issue 7's stress case for the set core: the robot-frame tracking error of a unicycle
+    along a line at v_r = 1 (3 states, 2 inputs, dt = 0.1), four vertex systems
+    A_i = I + dt [[0, w, 0], [-w, 0, s], [0, 0, 0]], w in {-0.5, 0.5}, s in {sin(1), 1},
+    B = dt [[1, 0], [0, 0], [0, 1]], |e_i| <= 1, u1 in [-1, 0.54], |u2| <= 0.5; the LQR gain of
+    the w = 0, s = 1 system with Q = diag(1, 1, 0.5), R = 0.1 I (u = K x). The same problem
+    as tests/problems.py::unicycle_tracking_stress."""
+    dt = 0.1
+    As = [
+        np.eye(3) + dt * np.array([[0, w, 0], [-w, 0, s], [0, 0, 0]], dtype=float)
+        for w in (-0.5, 0.5)
+        for s in (float(np.sin(1.0)), 1.0)
+    ]
+    B = dt * np.array([[1.0, 0.0], [0.0, 0.0], [0.0, 1.0]])
+    X = Polytope.from_box(-np.ones(3), np.ones(3))
+    U = Polytope.from_box([-1.0, -0.5], [0.54, 0.5])
+    A0 = np.eye(3) + dt * np.array([[0, 0, 0], [0, 0, 1.0], [0, 0, 0]])
+    K = dlqr(A0, B, np.diag([1.0, 1.0, 0.5]), 0.1 * np.eye(2))
+    return As, [B] * 4, X, U, K
+
+
+def certify_step(
+    C: Polytope, C_prev: Polytope, As: list[np.ndarray], Bs: list[np.ndarray], U: Polytope
+) -> tuple[float, float]:
+    """By scipy's linprog, independently of icmpc's LPs: the worst, over the vertices v of C, of
+    min over one common u in U of max_i,j (F_j (A_i v + B_i u) - g_j) (rows of C_prev
+    normalized; <= 0: every vertex is robustly steered into C_prev), and the worst
+    max over C_prev of a facet of C minus its offset (<= 0: C_prev inside C)."""
+    from scipy.optimize import linprog
+
+    def unit(P: Polytope) -> tuple[np.ndarray, np.ndarray]:
+        F, g = np.asarray(P.F, dtype=float), np.asarray(P.g, dtype=float)
+        nr = np.linalg.norm(F, axis=1)
+        return F / nr[:, None], g / nr
+
+    Fp, gp = unit(C_prev)
+    Fu, gu = unit(U)
+    m = Bs[0].shape[1]
+    G = np.vstack(
+        [np.hstack([Fp @ Bi, -np.ones((len(gp), 1))]) for Bi in Bs]
+        + [np.hstack([Fu, np.zeros((len(gu), 1))])]
+    )
+    cost = np.r_[np.zeros(m), 1.0]
+    steer = -np.inf
+    for v in C.vertices:
+        h = np.concatenate([gp - Fp @ Ai @ v for Ai in As] + [gu])
+        res = linprog(cost, A_ub=G, b_ub=h, bounds=(None, None), method="highs")
+        if res.status != 0:
+            return float("inf"), float("inf")
+        steer = max(steer, float(res.fun))
+    Fk, gk = unit(C)
+    nest = -np.inf
+    for f, gj in zip(Fk, gk, strict=True):
+        res = linprog(-f, A_ub=Fp, b_ub=gp, bounds=(None, None), method="highs")
+        nest = max(nest, float(-res.fun) - gj) if res.status == 0 else float("inf")
+    return steer, nest
+
+
+def stress_block(k_max: int, k_certify: int, out: Path, say: Callable[[str], None]) -> None:
+    """Issue 7's stress case: the exact robust C_k, k = 1..k_max, one Pre step each (timed),
+    with facet and vertex counts, the smallest vertex distance, and the LP certificate."""
+    from scipy.spatial.distance import pdist
+
+    from icmpc.sets import controllable_sets
+
+    say("stress case (issue 7): exact robust C_k of the unicycle tracking error ...")
+    As, Bs, X, U, K = stress_problem()
+    t0 = time.perf_counter()
+    Omega = lqr_invariant_set(As, Bs, K, X, U)
+    t_omega = time.perf_counter() - t0
+    C = Omega
+    rows = [{"k": 0, "facets": Omega.n_constraints, "seconds": round(t_omega, 3)}]
+    for k in range(1, k_max + 1):
+        t0 = time.perf_counter()
+        try:
+            C_next = controllable_sets(As, Bs, X, U, C, N=1)[-1]
+        except Exception as e:  # reported, not hidden: the block says where it stopped
+            rows.append({"k": k, "error": f"{type(e).__name__}: {e}"})
+            break
+        dt_k = time.perf_counter() - t0
+        V = C_next.vertices
+        row: dict[str, object] = {
+            "k": k,
+            "facets": C_next.n_constraints,
+            "vertices": int(V.shape[0]),
+            "min_vertex_distance": float(pdist(V).min()),
+            "seconds": round(dt_k, 3),
+        }
+        if k <= k_certify:
+            say(f"  certifying C_{k} by LPs ({V.shape[0]} vertices) ...")
+            t1 = time.perf_counter()
+            steer, nest = certify_step(C_next, C, As, Bs, U)
+            row.update(
+                steer_violation=steer,
+                nest_violation=nest,
+                certify_seconds=round(time.perf_counter() - t1, 1),
+            )
+        rows.append(row)
+        C = C_next
+    out.parent.mkdir(parents=True, exist_ok=True)
+    out.write_text(json.dumps(rows, indent=2) + "\n")
+    print()
+    print("stress case (issue 7): robust C_k = Pre(C_{k-1}) ∩ X, exact, one step each")
+    print(
+        f"{'k':>2} {'facets':>7} {'vertices':>9} {'min vertex dist':>16} {'step s':>8}  certificate"
+    )
+    print(f"{0:>2} {Omega.n_constraints:>7} {'':>9} {'':>16} {t_omega:>8.2f}  (Omega, the LQR set)")
+    for r in rows[1:]:
+        if "error" in r:
+            print(f"{r['k']:>2} failed: {r['error']}")
+            continue
+        cert = ""
+        if "steer_violation" in r:
+            ok = float(r["steer_violation"]) <= 1e-9 and float(r["nest_violation"]) <= 1e-9
+            cert = (
+                f"{'holds' if ok else 'FAILS'}: steer {float(r['steer_violation']):.1e}, "
+                f"nest {float(r['nest_violation']):.1e} ({r['certify_seconds']} s of LPs)"
+            )
+        print(
+            f"{r['k']:>2} {r['facets']!s:>7} {r['vertices']!s:>9} "
+            f"{float(r['min_vertex_distance']):>16.2e} {float(r['seconds']):>8.2f}  {cert}"
+        )
+    print(f"wrote {out}")
+
+
 def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--repeats", type=int, default=15, help="timed runs per icmpc case")
     ap.add_argument("--peer-repeats", type=int, default=3, help="timed runs of the peer")
     ap.add_argument("--out", type=Path, default=RESULTS)
+    ap.add_argument("--stress-k", type=int, default=8, help="last k of the stress block")
+    ap.add_argument(
+        "--stress-certify",
+        type=int,
+        default=8,
+        help="certify C_k by LPs up to this k in the stress block (minutes beyond k = 5)",
+    )
+    ap.add_argument("--stress-out", type=Path, default=STRESS_RESULTS)
+    ap.add_argument("--skip-stress", action="store_true", help="skip the stress block")
     args = ap.parse_args(argv)
     rows: list[dict[str, object]] = []
     X, U = seed_constraints()
@@ -170,6 +305,8 @@ def main(argv: list[str] | None = None) -> int:
             f"{r['case']:<18} {r['method']:<16} {r['median_ms']:>10.2f} {r['p90_ms']:>9.2f} {r['facets']!s:>7}  {note}"
         )
     print(f"wrote {args.out}")
+    if not args.skip_stress:
+        stress_block(args.stress_k, args.stress_certify, args.stress_out, say)
     return 0
 
 

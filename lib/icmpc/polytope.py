@@ -10,8 +10,25 @@ Linear programs (HiGHS, :mod:`icmpc._lp`) decide emptiness, boundedness, the Che
 and redundancy of unbounded sets. Lower-dimensional (flat) polytopes are reduced to their affine
 hull, handled there, and mapped back, so degenerate input gives exact answers too.
 
+Scale invariance. Rows are normalized without overflow (a row scaled by 1e-300 or 1e300 is
+the same halfspace; only an exactly zero row is dropped). Every decision is relative to the
+data: LPs (Chebyshev centre, extents, support, redundancy) are solved in a frame centred in the
+set and scaled to it, because HiGHS' tolerances are absolute; qhull sees the set centred and
+scaled to unit size, so a unit box at 1e10 has its 4 vertices and a box of half-width 1e-12
+its volume; flatness, vertex merging and facet merging are relative to the set's extent (with a
+floor at the rounding level of its position). What cannot be resolved is what float64 cannot
+represent: a set whose size is below about 1e-12 of its distance from the origin.
+
 Tolerances are distances: ``tol`` in :meth:`Polytope.contains` accepts points at most ``tol``
-outside a facet hyperplane, measured along its normal.
+outside a facet hyperplane, measured along its normal. By default (``tol=None``) it is
+``GEOM_TOL`` times the set's extent plus the rounding level of its offsets; likewise
+:meth:`Polytope.equals` and :meth:`Polytope.contains_set` default to 1e-7 of the extent.
+
+Robustness. qhull is never the last word: a failed halfspace intersection or hull is retried
+joggled (``QJ``), then done by support LPs (the convex-hull method); projections fall back from
+the vertex route to the support-LP route, Fourier–Motzkin from the hull to LP redundancy
+removal. A qhull error never reaches the caller; what still cannot be computed raises
+:class:`~icmpc.errors.SolverError` with one line.
 """
 
 from __future__ import annotations
@@ -508,6 +525,9 @@ class Polytope:
         set (from its vertices), else the Chebyshev diameter, else 1."""
         if self.is_empty:
             return 1.0
+        if self.is_bounded and "vertices" not in self.__dict__ and self.dim > 6:
+            E = self._extent  # 2n LPs, not a vertex enumeration in high dimension
+            return E if np.isfinite(E) and E > 0 else 1.0
         if self.is_bounded:
             V = self.vertices
             L = float(np.max(np.ptp(V, axis=0))) if V.shape[0] > 1 else 0.0
@@ -1073,8 +1093,6 @@ def _project_by_lps(P: Polytope, keep: list[int], tol: float = 1e-7) -> Polytope
     x0, sc = _frame(F, g)
     h = (g - F @ x0) / sc
     k = len(keep)
-    scale = max(1.0, float(np.max(np.abs(h)))) if k < P.dim else 1.0
-    scale = min(scale, 1e3)
 
     def support_point(d: Array) -> tuple[Array, float]:
         c = np.zeros(P.dim)
@@ -1089,6 +1107,7 @@ def _project_by_lps(P: Polytope, keep: list[int], tol: float = 1e-7) -> Polytope
         return _seal(Polytope(Fy, gy * sc + Fy @ xk), xk + sc * Vy)
 
     pts = [support_point(s * e)[0] for e in np.eye(k) for s in (1.0, -1.0)]
+    scale = max(1.0, float(np.max(np.abs(np.array(pts)))))  # the extent in the LP frame
     if k == 1:
         Y = np.array(pts)
         return Polytope.from_vertices(x0[keep] + sc * Y)
