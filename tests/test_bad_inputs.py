@@ -24,7 +24,8 @@ from icmpc import (
     SolverError,
     UnboundedSetError,
 )
-from icmpc.control import LQR, MPC, dlqr
+from icmpc.control import LQR, MPC, condense, condense_loop, dlqr
+from icmpc.control.mpc import robot_frame_model
 from icmpc.models import seed_constraints, straight_line_error_model
 from icmpc.references import Circle, FigureEight, Sinusoid, StraightLine, make_reference
 from icmpc.sets import (
@@ -649,6 +650,32 @@ CASES: list[tuple[str, Callable[[], object], type[Exception], str]] = [
         lambda: mpc(e_max=[0.01, 0.01, 0.01]).control([0.0, 3.0, 0.0], SAMPLES),
         IcmpcError,
         "infeasible",
+    ),
+    (
+        "condense nan",
+        lambda: condense(np.full((2, 3, 3), nan), np.zeros((2, 3, 2))),
+        DimensionError,
+        "condense: A and B must be finite",
+    ),
+    (
+        "condense shapes",
+        lambda: condense_loop(np.zeros((2, 3, 3)), np.zeros((3, 3, 2))),
+        DimensionError,
+        "B must have shape (2, 3, m)",
+    ),
+    ("condense str", lambda: condense("A", "B"), DimensionError, "condense: A"),
+    ("robot_frame_model dt", lambda: robot_frame_model([1.0], [0.0], "0.1"), DimensionError, "dt"),
+    (
+        "robot_frame_model nan",
+        lambda: robot_frame_model([nan], [0.0], 0.1),
+        DimensionError,
+        "finite",
+    ),
+    (
+        "robot_frame_model shapes",
+        lambda: robot_frame_model([1.0, 1.0], [0.0, 0.0, 0.0], 0.1),
+        DimensionError,
+        "must match",
     ),
     # ------------------------------------------------------------ references
     (

@@ -328,3 +328,28 @@ def test_stress_projection_by_every_method_agrees():
     for d in D:
         exact = _lp_max_rows(np.r_[d, 0.0, 0.0], Fl, gl)
         assert by_vertex.support(d) == pytest.approx(exact, abs=1e-7)
+
+
+def test_stress_sets_survive_a_qhull_failure(monkeypatch):
+    """With qhull's 5-D halfspace intersection failing on every call (forced here, as QH6271
+    "wide merge" does on such sets), the projection falls back to support LPs: no qhull error
+    reaches the caller, and C_1..C_3 are the same sets as by the vertex route (support
+    functions within 1e-8), C_1 with the same facets."""
+    import icmpc.polytope as pm
+
+    _, ref = _stress_sets(3)
+    real = pm.HalfspaceIntersection
+    calls = {"failed": 0}
+
+    def broken(halfspaces, *args, **kwargs):
+        if halfspaces.shape[1] - 1 == 5:
+            calls["failed"] += 1
+            raise pm.QhullError("QH6271 qhull topology error (forced by the test)")
+        return real(halfspaces, *args, **kwargs)
+
+    monkeypatch.setattr(pm, "HalfspaceIntersection", broken)
+    _, fallback = _stress_sets(3)
+    assert calls["failed"] >= 6  # default and joggled attempt of each of the three steps
+    assert fallback[1].n_constraints == ref[1].n_constraints
+    for a, b in zip(ref, fallback, strict=True):
+        assert a.equals(b, tol=1e-8)

@@ -180,7 +180,7 @@ def _chebyshev(F: Array, g: Array) -> tuple[Array, float] | None:
     lb = np.full(n + 1, -np.inf)
     lb[-1] = 0.0
     best: tuple[Array, float] | None = None
-    for attempt in range(3):
+    for _ in range(3):
         h = (g - F @ x0) / s
         res = solve_lp(c, A, h, lb=lb)
         if res.status == "infeasible":
@@ -198,8 +198,7 @@ def _chebyshev(F: Array, g: Array) -> tuple[Array, float] | None:
             raise SolverError("chebyshev_center: HiGHS returned no solution")
         x = x0 + s * res.x[:n]
         r = max(0.0, s * float(res.x[-1]))
-        if best is None or r >= best[1] or attempt == 0:
-            best = (x, r)
+        best = (x, r)  # each pass is in a better-scaled frame than the one before
         if r >= 1e-4 * s or r <= 0.0:
             break
         x0, s = x, r
@@ -653,7 +652,7 @@ class Polytope:
         ip = self._interior
         assert ip is not None
         L = ip[1] if np.isfinite(ip[1]) and ip[1] > 0 else None
-        F, g = _dedupe(F, g, 1e-12, centre=ip[0], length=L)
+        F, g = _dedupe(F, g, 1e-9, centre=ip[0], length=L)
         if not self.is_bounded:
             return Polytope(*_lp_nonredundant(F, g))
         if n == 1:
@@ -699,7 +698,7 @@ class Polytope:
                 else np.array([[lo], [hi]])
             )
         elif self.is_full_dimensional:
-            V = _vertices_full(F, g, self._cheb_or_interior(), repr(self))
+            V = _vertices_full(F, g, self._cheb_or_interior(), repr(self), lp_fallback=True)
         else:
             x0, N, Pz = self._reduce_to_affine_hull()
             if N.shape[1] == 0:
@@ -939,10 +938,22 @@ class Polytope:
             return _fourier_motzkin(self, keep)
         if method == "vertex" or (method == "auto" and self.dim <= 6):
             try:
-                return Polytope.from_vertices(self.vertices[:, keep])
+                return Polytope.from_vertices(self._vertices_qhull()[:, keep])
             except SolverError:
                 pass  # qhull gave up even joggled: the support-LP route needs no vertices
         return _project_by_lps(self, keep)
+
+    def _vertices_qhull(self) -> Array:
+        """The vertices by qhull only (default, then joggled): :class:`SolverError` if both
+        fail, without the (slow in 4-D and above) support-LP enumeration of :attr:`vertices`,
+        because a projection has a faster fallback of its own."""
+        if "vertices" in self.__dict__ or self.dim == 1 or not self.is_full_dimensional:
+            return self.vertices
+        F, g, _ = self._normalized
+        V = _vertices_full(F, g, self._cheb_or_interior(), repr(self), lp_fallback=False)
+        V.setflags(write=False)
+        self.__dict__["vertices"] = V
+        return V
 
     def contains_set(self, other: Polytope, tol: float | None = None) -> bool:
         r"""Whether ``other`` ⊆ self: :math:`h_{Q}(F_i) \le g_i + tol` for every row
@@ -997,10 +1008,13 @@ def _interval(F: Array, g: Array) -> tuple[float, float]:
     return float(np.max(g[neg] / F[neg, 0])), float(np.min(g[pos] / F[pos, 0]))
 
 
-def _vertices_full(F: Array, g: Array, ip: tuple[Array, float], name: str) -> Array:
+def _vertices_full(
+    F: Array, g: Array, ip: tuple[Array, float], name: str, lp_fallback: bool
+) -> Array:
     """Vertices of the full-dimensional bounded {F x <= g} (rows normalized) around the interior
     point ``ip = (x0, r)``: qhull's halfspace intersection in z = (x - x0) / r, retried joggled,
-    then the support-LP enumeration; intersections closer than 1e-10 of the extent merged."""
+    then (``lp_fallback``) the support-LP enumeration; intersections closer than 1e-10 of the
+    extent merged."""
     x0, r = ip
     n = F.shape[1]
     s = r if np.isfinite(r) and r > 0 else 1.0
@@ -1020,6 +1034,11 @@ def _vertices_full(F: Array, g: Array, ip: tuple[Array, float], name: str) -> Ar
             break
         pts = None
     if pts is None:
+        if not lp_fallback:
+            raise SolverError(
+                f"vertices: qhull could not intersect the {F.shape[0]} halfspaces of {name} "
+                f"({_qhull_code(err) if err else 'too few intersections'}), even joggled"
+            ) from err
         try:
             pts = _support_points(F, h)
         except SolverError as e:

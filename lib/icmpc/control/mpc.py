@@ -11,7 +11,15 @@ import numpy as np
 import qpsolvers
 from numpy.typing import ArrayLike, NDArray
 
-from .._check import finite_matrix, finite_vector, one_of, positive_float, positive_int, show
+from .._check import (
+    as_float_array,
+    finite_matrix,
+    finite_vector,
+    one_of,
+    positive_float,
+    positive_int,
+    show,
+)
 from ..errors import DimensionError, InfeasibleError, SolverError
 from ..models import tracking_error_prediction
 from ..references import RefSamples
@@ -22,11 +30,31 @@ __all__ = ["MPC", "condense", "condense_loop", "robot_frame_model"]
 Array = NDArray[np.float64]
 
 
+def _check_stack(who: str, A: Array, B: Array) -> tuple[Array, Array]:
+    """Stacks A (N, n, n) and B (N, n, m), finite, with matching N and n."""
+    if type(A) is np.ndarray and type(B) is np.ndarray and A.dtype == B.dtype == np.float64:
+        A_, B_ = A, B  # the hot path (called per step): shapes and finiteness below
+    else:
+        A_ = as_float_array(who, "A", A, "a finite stack of matrices (N, n, n)")
+        B_ = as_float_array(who, "B", B, "a finite stack of matrices (N, n, m)")
+    if A_.ndim != 3 or A_.shape[1] != A_.shape[2] or A_.shape[0] == 0:
+        raise DimensionError(f"{who}: A must have shape (N, n, n), got {A_.shape}")
+    if B_.ndim != 3 or B_.shape[:2] != A_.shape[:2]:
+        raise DimensionError(
+            f"{who}: B must have shape ({A_.shape[0]}, {A_.shape[1]}, m) like A {A_.shape}, "
+            f"got {B_.shape}"
+        )
+    if not (np.isfinite(A_).all() and np.isfinite(B_).all()):
+        raise DimensionError(f"{who}: A and B must be finite (they hold NaN or inf)")
+    return A_, B_
+
+
 def condense_loop(A: Array, B: Array) -> tuple[Array, Array]:
     r"""Prediction matrices of :math:`e_{t+1} = A_t e_t + B_t \bar u_t`, t = 0..N-1 (2.7):
     :math:`[e_1; \dots; e_N] = \Phi e_0 + \Gamma \bar{\mathbf u}` with
     :math:`\Phi_t = A_{t-1} \cdots A_0` and :math:`\Gamma_{t,j} = A_{t-1} \cdots A_{j+1} B_j`
     (j < t). A plain recursion, valid for any (A_t, B_t); the reference for :func:`condense`."""
+    A, B = _check_stack("condense_loop", A, B)
     N, n, _ = A.shape
     m = B.shape[2]
     Phi = np.zeros((N * n, n))
@@ -55,6 +83,7 @@ def condense(A: Array, B: Array) -> tuple[Array, Array]:
     :math:`M_t` only fill the heading column of the position rows. Then
     :math:`A_{t-1} \cdots A_j = I + \sum_{l=j}^{t-1} M_l`, computed with one cumulative sum:
     no loop over the horizon. Other models fall back to :func:`condense_loop`."""
+    A, B = _check_stack("condense", A, B)
     N, n, _ = A.shape
     m = B.shape[2]
     M = A - np.eye(n)
@@ -82,8 +111,18 @@ def robot_frame_model(v_r: ArrayLike, omega_r: ArrayLike, dt: float) -> tuple[Ar
         \end{bmatrix} e + \begin{bmatrix} 1 & 0 \\ 0 & 0 \\ 0 & 1 \end{bmatrix} \bar u,
 
     independent of the heading (time-invariant on a circle). Returns (K, 3, 3), (K, 3, 2)."""
-    vr = np.atleast_1d(np.asarray(v_r, dtype=float))
-    wr = np.broadcast_to(np.asarray(omega_r, dtype=float), vr.shape)
+    who = "robot_frame_model"
+    dt = positive_float(who, "dt", dt)
+    vr = np.atleast_1d(as_float_array(who, "v_r", v_r, "finite reference speeds"))
+    wr0 = as_float_array(who, "omega_r", omega_r, "finite reference turn rates")
+    if vr.ndim != 1 or not np.all(np.isfinite(vr)) or not np.all(np.isfinite(wr0)):
+        raise DimensionError(f"{who}: v_r and omega_r must be finite 1-D arrays (or scalars)")
+    try:
+        wr = np.broadcast_to(wr0, vr.shape)
+    except ValueError as e:
+        raise DimensionError(
+            f"{who}: omega_r (shape {wr0.shape}) must match v_r (shape {vr.shape})"
+        ) from e
     K = vr.shape[0]
     A = np.zeros((K, 3, 3))
     A[:, 0, 0] = A[:, 1, 1] = A[:, 2, 2] = 1.0
