@@ -456,9 +456,11 @@ class Polytope:
         if ip is None:
             return 0.0
         F, g, _ = self._normalized
-        x0 = ip[0]
+        x0, r = ip
         h = g - F @ x0
         s = float(np.max(np.abs(h))) if h.size else 1.0
+        if np.isfinite(r) and r > 0:  # scaled to the ball, not to far redundant rows
+            s = min(s, max(r, 1e-12 * s))
         s = s if s > 0 else 1.0
         widths = []
         for j in range(self.dim):
@@ -519,33 +521,35 @@ class Polytope:
         return not np.isfinite(E) or r > FLAT_TOL * E
 
     @cached_property
-    def _length(self) -> float:
-        """A length scale of the set, for relative tolerances: the largest width of a bounded
-        set (from its vertices), else the Chebyshev diameter, else 1."""
+    def _scales(self) -> tuple[float, float]:
+        """``(length, position)`` of the set, for relative tolerances: its largest width (from
+        the vertices of a bounded set in up to 6 dimensions, by 2n LPs above, else the Chebyshev
+        diameter, else 1) and its largest coordinate (the rounding level of its points)."""
         if self.is_empty:
-            return 1.0
+            return 1.0, 0.0
+        ip = self._interior
+        assert ip is not None
+        pos = float(np.max(np.abs(ip[0])))
         if self.is_bounded and "vertices" not in self.__dict__ and self.dim > 6:
             E = self._extent  # 2n LPs, not a vertex enumeration in high dimension
-            return E if np.isfinite(E) and E > 0 else 1.0
+            E = E if np.isfinite(E) and E > 0 else 1.0
+            return E, pos + E
         if self.is_bounded:
             V = self.vertices
+            pos = float(np.max(np.abs(V)))
             L = float(np.max(np.ptp(V, axis=0))) if V.shape[0] > 1 else 0.0
-            if L > 0:
-                return L
-            return max(float(np.max(np.abs(V))), 1e-300) if V.size else 1.0
-        ip = self._interior
-        if ip is not None and np.isfinite(ip[1]) and ip[1] > 0:
-            return 2.0 * ip[1]
-        return 1.0
+            return (L if L > 0 else max(pos, 1e-300)), pos
+        if np.isfinite(ip[1]) and ip[1] > 0:
+            return 2.0 * ip[1], pos
+        return 1.0, pos
 
     def _tol(self, tol: float | None, who: str, rel: float = GEOM_TOL) -> float:
-        """An explicit absolute tolerance (checked), or ``rel`` times the set's length scale plus
-        the rounding level of its offsets."""
+        """An explicit absolute tolerance (checked), or ``rel`` times the set's length plus the
+        rounding level of its coordinates."""
         if tol is not None:
             return real_float(who, "tol", tol)
-        g = self._normalized[1]
-        off = float(np.max(np.abs(g))) if g.size else 0.0
-        return rel * self._length + _EPS * off
+        L, pos = self._scales
+        return rel * L + 16 * float(np.finfo(float).eps) * pos  # a few ulps of the coordinates
 
     def _require(self, what: str, bounded: bool = True) -> None:
         if self.is_empty:
