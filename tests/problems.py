@@ -101,37 +101,60 @@ def double_integrator_disturbed() -> Problem:
     )
 
 
-def unicycle_tracking_stress(dt: float = 0.1) -> Problem:
+def unicycle_tracking_stress(
+    dt: float = 0.1,
+    e3_max: float = 1.0,
+    q3: float = 0.5,
+    u1_range: tuple[float, float] = (-1.0, 0.54),
+) -> Problem:
     r"""Robot-frame tracking error of a unicycle along a straight line at v_r = 1 (issue 7's
     stress case of the set core): e = (e1 along-track, e2 lateral, e3 heading), two inputs.
 
     Vertex systems :math:`A_i = I + dt [[0, w, 0], [-w, 0, s], [0, 0, 0]]` for the turn rate
-    w in {-0.5, 0.5} and s = v_r sin(e3)/e3 in {sin(1)/1, 1}, B = dt [[1, 0], [0, 0], [0, 1]]
-    (one B for all), X = {|e_i| <= 1}, U = {u1 in [-1, 0.54], u2 in [-0.5, 0.5]}.
-    ``published`` holds the LQR weights of the terminal set (Q = diag(1, 1, 0.5), R = 0.1 I,
-    designed on the w = 0, s = 1 system) and the facet counts of the robust C_1 .. C_5 measured
-    on the set core before it was made robust (issue 7: 112 / 214 / 370 / 630 / 1060; qhull
-    failed at k = 6)."""
+    w in {-0.5, 0.5} and s = v_r sin(e3)/e3 in {sin(e3_max)/e3_max, 1}, B = dt [[1, 0], [0, 0],
+    [0, 1]] (one B for all), X = {|e1|, |e2| <= 1, |e3| <= e3_max},
+    U = {u1 in u1_range, u2 in [-0.5, 0.5]}. ``published`` holds the LQR weights of the terminal
+    set (Q = diag(1, 1, q3), R = 0.1 I, designed on the w = 0, s = 1 system) and, for the
+    defaults, the facet counts of the robust C_1 .. C_5 measured on the set core before it was
+    made robust (issue 7: 112 / 214 / 370 / 630 / 1060; qhull failed at k = 6)."""
     As = []
     for w in (-0.5, 0.5):
-        for s in (math.sin(1.0), 1.0):
+        for s in (math.sin(e3_max) / e3_max, 1.0):
             As.append(np.eye(3) + dt * np.array([[0, w, 0], [-w, 0, s], [0, 0, 0]], dtype=float))
     B = dt * np.array([[1.0, 0.0], [0.0, 0.0], [0.0, 1.0]])
-    X = Polytope.from_box(-np.ones(3), np.ones(3))
-    U = Polytope.from_box([-1.0, -0.5], [0.54, 0.5])
+    X = Polytope.from_box(-np.array([1.0, 1.0, e3_max]), np.array([1.0, 1.0, e3_max]))
+    U = Polytope.from_box([u1_range[0], -0.5], [u1_range[1], 0.5])
     A0 = np.eye(3) + dt * np.array([[0, 0, 0], [0, 0, 1.0], [0, 0, 0]])
     published = {
         "A_design": A0,
-        "Q": np.diag([1.0, 1.0, 0.5]),
+        "Q": np.diag([1.0, 1.0, q3]),
         "R": 0.1 * np.eye(2),
         "facets_main": [112, 214, 370, 630, 1060],
     }
     return Problem(
-        "unicycle tracking stress (robot frame, 3 states, 2 inputs)",
+        f"unicycle tracking stress (robot frame, dt={dt}, |e3| <= {e3_max})",
         As,
         [B] * 4,
         X,
         U,
         "issue 7 (the set core must carry it)",
         published=published,
+    )
+
+
+def unicycle_tracking_qh6271() -> Problem:
+    """A variant of :func:`unicycle_tracking_stress` (dt = 0.15, |e3| <= 1.3, v in [0, 2] so
+    u1 in [cos(1.3) - 2, cos(1.3)], Q = diag(1, 1, 2)) on which the set core before it was made
+    robust stopped at C_4: qhull's 5-D halfspace intersection of the lifted set (1038
+    halfspaces) failed with QH6271 "wide merge". ``published["failed_at"]`` is that k."""
+    c = math.cos(1.3)
+    p = unicycle_tracking_stress(dt=0.15, e3_max=1.3, q3=2.0, u1_range=(c - 2.0, c))
+    return Problem(
+        "unicycle tracking, QH6271 on the old core",
+        p.A,
+        p.B,
+        p.X,
+        p.U,
+        "a variant of issue 7's case, found by a parameter scan",
+        published={**p.published, "failed_at": 4, "facets_main": [48, 125, 257]},
     )

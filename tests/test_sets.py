@@ -261,8 +261,8 @@ def test_dlqr_sign_and_errors():
 
 
 # ---------------------------------------------------------------- issue 7: the stress case
-def _stress_sets(N: int):
-    p = problems.unicycle_tracking_stress()
+def _stress_sets(N: int, make=problems.unicycle_tracking_stress):
+    p = make()
     K = dlqr(p.published["A_design"], p.B[0], p.published["Q"], p.published["R"])
     Omega = lqr_invariant_set(p.A, p.B, K, p.X, p.U)
     return p, controllable_sets(p.A, p.B, p.X, p.U, Omega, N=N)
@@ -287,25 +287,7 @@ def test_stress_robust_controllable_sets_certified_by_lps():
     their certification takes minutes, too long for the suite."""
     p, seq = _stress_sets(4)
     assert [C.n_constraints for C in seq[1:3]] == p.published["facets_main"][:2]
-    Fu, gu = normalized(np.asarray(p.U.F), np.asarray(p.U.g))
-    Fx, gx = normalized(np.asarray(p.X.F), np.asarray(p.X.g))
-    n, m = 3, 2
-    for k in range(1, len(seq)):
-        Fp, gp = normalized(np.asarray(seq[k - 1].F), np.asarray(seq[k - 1].g))
-        Fk, gk = normalized(np.asarray(seq[k].F), np.asarray(seq[k].g))
-        V = seq[k].vertices
-        assert np.max(V @ Fx.T - gx) <= 1e-9
-        assert controlled_step_violation(V, Fp, gp, p.A, p.B, Fu, gu) <= 1e-9, k
-        # nested: C_{k-1} inside C_k
-        assert max(_lp_max_rows(f, Fp, gp) - gj for f, gj in zip(Fk, gk, strict=True)) <= 1e-9
-        # not smaller than the exact one-step set (the lifted set in (x, u))
-        L = np.vstack(
-            [np.hstack([Fp @ A, Fp @ B]) for A, B in zip(p.A, p.B, strict=True)]
-            + [np.hstack([np.zeros((len(gu), n)), Fu]), np.hstack([Fx, np.zeros((len(gx), m))])]
-        )
-        bl = np.concatenate([gp] * len(p.A) + [gu, gx])
-        gaps = [_lp_max_rows(np.r_[f, 0.0, 0.0], L, bl) - gj for f, gj in zip(Fk, gk, strict=True)]
-        assert max(gaps) <= 1e-6, (k, max(gaps))
+    _certify_steps(p, seq)
 
 
 def test_stress_projection_by_every_method_agrees():
@@ -353,3 +335,35 @@ def test_stress_sets_survive_a_qhull_failure(monkeypatch):
     assert fallback[1].n_constraints == ref[1].n_constraints
     for a, b in zip(ref, fallback, strict=True):
         assert a.equals(b, tol=1e-8)
+
+
+def _certify_steps(p, seq, tol_outer=1e-6):
+    """Every vertex of C_k robustly steered into C_{k-1} by one common u in U and inside X,
+    C_{k-1} inside C_k, and C_k not smaller than the exact Pre(C_{k-1}) ∩ X (by linprog)."""
+    Fu, gu = normalized(np.asarray(p.U.F), np.asarray(p.U.g))
+    Fx, gx = normalized(np.asarray(p.X.F), np.asarray(p.X.g))
+    n, m = p.A[0].shape[0], p.B[0].shape[1]
+    for k in range(1, len(seq)):
+        Fp, gp = normalized(np.asarray(seq[k - 1].F), np.asarray(seq[k - 1].g))
+        Fk, gk = normalized(np.asarray(seq[k].F), np.asarray(seq[k].g))
+        V = seq[k].vertices
+        assert np.max(V @ Fx.T - gx) <= 1e-9
+        assert controlled_step_violation(V, Fp, gp, p.A, p.B, Fu, gu) <= 1e-9, k
+        assert max(_lp_max_rows(f, Fp, gp) - gj for f, gj in zip(Fk, gk, strict=True)) <= 1e-9
+        L = np.vstack(
+            [np.hstack([Fp @ A, Fp @ B]) for A, B in zip(p.A, p.B, strict=True)]
+            + [np.hstack([np.zeros((len(gu), n)), Fu]), np.hstack([Fx, np.zeros((len(gx), m))])]
+        )
+        bl = np.concatenate([gp] * len(p.A) + [gu, gx])
+        gaps = [
+            _lp_max_rows(np.r_[f, np.zeros(m)], L, bl) - gj for f, gj in zip(Fk, gk, strict=True)
+        ]
+        assert max(gaps) <= tol_outer, (k, max(gaps))
+
+
+def test_variant_where_qhull_failed_is_computed_and_certified():
+    """The variant on which the old core's 5-D halfspace intersection raised QH6271 at k = 4:
+    C_1..C_4 computed without error and certified by LPs."""
+    p, seq = _stress_sets(4, problems.unicycle_tracking_qh6271)
+    assert [C.n_constraints for C in seq[1:4]] == p.published["facets_main"]
+    _certify_steps(p, seq)
