@@ -283,18 +283,20 @@ def _outside_in(
     S = X.minimal()
     _check_nonempty(S, what, 0)
     S._require(what)
-    r_X = S.chebyshev_center()[1]
+    w_X = float(np.min(np.ptp(S.vertices, axis=0)))
     change = float("inf")
     for k in range(1, max_iter + 1):
         S_next = _pre_within(S, S, As, Bs, U, W, D)
         _check_nonempty(S_next, what, k)
-        if not S_next.is_full_dimensional or S_next.chebyshev_center()[1] < 1e-6 * r_X:
+        # the narrowest width of the iterate (its vertices come with its hull: no LP)
+        w = float(np.min(np.ptp(S_next.vertices, axis=0)))
+        if not S_next.is_full_dimensional or w < 1e-6 * w_X:
             raise EmptySetError(
                 f"{what}: the iterates shrink to a lower-dimensional set (at iteration {k} the "
-                f"largest ball inside has radius {S_next.chebyshev_center()[1]:.3g}, against "
-                f"{r_X:.3g} for X): no full-dimensional invariant set exists in X, only the "
-                "origin or a lower-dimensional one (the dynamics are unstable in some direction); "
-                "stabilize them first (e.g. with a feedback u = K x)"
+                f"narrowest width is {w:.3g}, against {w_X:.3g} for X): no full-dimensional "
+                "invariant set exists in X, only the origin or a lower-dimensional one (the "
+                "dynamics are unstable in some direction); stabilize them first (e.g. with a "
+                "feedback u = K x)"
             )
         change = _gap(S, S_next)
         S = S_next
