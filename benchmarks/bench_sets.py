@@ -12,6 +12,13 @@ Cases
   two results are checked to be the same set.
 - growth of C_N with N (seed system) and with the state dimension (random stabilizable
   systems, 2 to 5 states).
+- stress case (issue 7), a block of its own printed after the table and written to
+  ``benchmarks/results/sets_stress.json``: the exact robust C_1..C_8 of the unicycle's
+  robot-frame tracking error (3 states, 2 inputs, 4 vertex systems), the time of each Pre step,
+  facet and vertex counts, the smallest distance between vertices, and an LP certificate per k
+  (scipy's linprog: every vertex robustly steered into C_{k-1}, C_{k-1} inside C_k). The
+  certification dominates (minutes at k = 8); ``--stress-certify K`` limits it, ``--skip-stress``
+  skips the block.
 """
 
 from __future__ import annotations
