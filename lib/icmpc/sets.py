@@ -260,6 +260,16 @@ def _gap(S: Polytope, T: Polytope) -> float:
     return float(np.max(S.vertices @ F.T - g))
 
 
+def _width(S: Polytope) -> float:
+    """The narrowest width of the bounded S across its facet normals (from its vertices, which
+    come with its hull: no LP); 0 for a flat set."""
+    if not S.is_full_dimensional:
+        return 0.0
+    F = S.minimal()._normalized[0]
+    P = S.vertices @ F.T
+    return float(np.min(P.max(axis=0) - P.min(axis=0)))
+
+
 def _check_nonempty(S: Polytope, what: str, k: int) -> None:
     if S.is_empty:
         raise EmptySetError(
@@ -283,13 +293,12 @@ def _outside_in(
     S = X.minimal()
     _check_nonempty(S, what, 0)
     S._require(what)
-    w_X = float(np.min(np.ptp(S.vertices, axis=0)))
+    w_X = _width(S)
     change = float("inf")
     for k in range(1, max_iter + 1):
         S_next = _pre_within(S, S, As, Bs, U, W, D)
         _check_nonempty(S_next, what, k)
-        # the narrowest width of the iterate (its vertices come with its hull: no LP)
-        w = float(np.min(np.ptp(S_next.vertices, axis=0)))
+        w = _width(S_next)
         if not S_next.is_full_dimensional or w < 1e-6 * w_X:
             raise EmptySetError(
                 f"{what}: the iterates shrink to a lower-dimensional set (at iteration {k} the "
