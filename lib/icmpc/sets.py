@@ -338,9 +338,13 @@ def max_invariant_set(
     Raises
     ------
     EmptySetError
-        If an iterate is empty (no invariant set inside X).
+        If an iterate is empty (no invariant set inside X), or if the iterates shrink to a
+        lower-dimensional set (narrowest width below 1e-6 of X's): for an unstable A, e.g.
+        x+ = 2x, the maximal invariant set is {0} (or a set inside the stable subspace), which
+        the recursion would only approach; this is reported instead of returning a tiny,
+        non-invariant set.
     ConvergenceError
-        If ``max_iter`` iterations do not converge (e.g. an unstable A).
+        If ``max_iter`` iterations do not converge.
     """
     tol, max_iter = _check_params("max_invariant_set", tol, max_iter)
     As, _ = _system(A)
