@@ -192,6 +192,8 @@ def test_explicit_ic_locates_the_simplex_near_region_edges(setup):
     if np.max(F @ x / g) <= 1:  # the reviewer's state (line design)
         r = ex.control(x)
         ups = [
-            ex.control(Ai @ x + Bi @ r.u + w).c - r.c for Ai, Bi in zip(d.A, d.B) for w in corners
+            ex.control(Ai @ x + Bi @ r.u + w).c - r.c
+            for Ai, Bi in zip(d.A, d.B, strict=True)
+            for w in corners
         ]
         assert max(ups) <= 1e-6

@@ -96,7 +96,12 @@ def check_state(x: ArrayLike, n: int, who: str) -> Array:
         if not math.isfinite(float(np.add.reduce(x))):
             raise DimensionError(f"{who}.control got a state with NaN or inf: {x}")
         return x.copy()
-    x_ = np.asarray(x, dtype=float).reshape(-1)
+    if isinstance(x, str | bytes):
+        raise DimensionError(f"{who}.control expects a state of {n} numbers, got {x!r}")
+    try:
+        x_ = np.asarray(x, dtype=float).reshape(-1)
+    except (TypeError, ValueError) as e:
+        raise DimensionError(f"{who}.control expects a state of {n} numbers, got {x!r}") from e
     if x_.shape != (n,):
         raise DimensionError(f"{who}.control expects a state of shape ({n},), got {np.shape(x)}")
     if not np.all(np.isfinite(x_)):
