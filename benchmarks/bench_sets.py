@@ -221,6 +221,73 @@ def stress_block(k_max: int, k_certify: int, out: Path, say: Callable[[str], Non
     print(f"wrote {out}")
 
 
+TRACKING_RESULTS = Path(__file__).parent / "results" / "sets_tracking.json"
+
+
+def tracking_block(out: Path, say: Callable[[str], None], N: int = 20, k_exact: int = 5) -> None:
+    """Issue 7's benchmark: the inner-approximated robust C_N of the tracking IC
+    (:func:`icmpc.control.design_tracking_ic`, the settings of params.yaml's ``ic_tracking``)
+    for the line, the circle and the figure eight: time, facets, vertices, volume, and the
+    volume kept relative to the exact robust C_k where the exact set can be computed (k =
+    ``k_exact``, the same Omega)."""
+    from icmpc.control import design_tracking_ic
+    from icmpc.models import reference_range, tracking_model
+    from icmpc.references import Circle, FigureEight, StraightLine
+    from icmpc.sets import inner_controllable_sets
+
+    cases = {
+        "line": (StraightLine(speed=1.0), (1.0, 1.0, 1.0), 0.5),
+        "circle": (Circle(radius=2.0, speed=0.5), (1.0, 1.0, 1.0), 0.5),
+        "figure_eight": (FigureEight(size=2.0, period=40.0), (0.5, 0.5, 0.5), 0.2),
+    }
+    rows = []
+    for name, (ref, e_max, delta) in cases.items():
+        say(f"tracking IC: inner robust C_{N}, {name} ...")
+        rr = reference_range(ref)
+        m = tracking_model(
+            rr, dt=0.1, e_max=e_max, omega_bounds=(rr.omega_min - delta, rr.omega_max + delta)
+        )
+        t0 = time.perf_counter()
+        d = design_tracking_ic(m, N=N)
+        t_design = time.perf_counter() - t0
+        inner_k = inner_controllable_sets(m.A, m.B, m.X, m.U, d.Omega, k_exact, m.W, m.D)[-1]
+        t0 = time.perf_counter()
+        exact_k = controllable_set(m.A, m.B, m.X, m.U, d.Omega, N=k_exact, W=m.W, D=m.D)
+        t_exact = time.perf_counter() - t0
+        rows.append(
+            {
+                "case": f"tracking_inner_CN_{name}",
+                "N": N,
+                "seconds": round(t_design, 2),
+                "target_seconds": 30,
+                "facets": int(d.C_N.n_constraints),
+                "vertices": len(d.C_N.vertices),
+                "volume": round(float(d.C_N.volume), 4),
+                "volume_box": round(float(m.X.volume), 4),
+                f"volume_ratio_inner_exact_k{k_exact}": round(
+                    float(inner_k.volume / exact_k.volume), 4
+                ),
+                f"facets_exact_k{k_exact}": int(exact_k.n_constraints),
+                f"seconds_exact_k{k_exact}": round(t_exact, 2),
+            }
+        )
+    out.parent.mkdir(parents=True, exist_ok=True)
+    out.write_text(json.dumps(rows, indent=2) + "\n")
+    print(f"tracking IC (issue 7): inner robust C_{N}, 150 directions, dt = 0.1")
+    print(
+        f"{'case':<30} {'s':>6} {'facets':>7} {'verts':>6} {'volume':>8} {'box':>5} "
+        f"{'inner/exact C_' + str(k_exact):>16}  target"
+    )
+    for r in rows:
+        ok = "meets" if r["seconds"] <= r["target_seconds"] else "MISSES"
+        print(
+            f"{r['case']:<30} {r['seconds']:>6.1f} {r['facets']:>7} {r['vertices']:>6} "
+            f"{r['volume']:>8.3f} {r['volume_box']:>5.1f} "
+            f"{r[f'volume_ratio_inner_exact_k{k_exact}']:>16.3f}  <= 30 s: {ok}"
+        )
+    print(f"wrote {out}")
+
+
 def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--repeats", type=int, default=15, help="timed runs per icmpc case")
@@ -235,6 +302,8 @@ def main(argv: list[str] | None = None) -> int:
     )
     ap.add_argument("--stress-out", type=Path, default=STRESS_RESULTS)
     ap.add_argument("--skip-stress", action="store_true", help="skip the stress block")
+    ap.add_argument("--skip-tracking", action="store_true", help="skip the tracking-IC block")
+    ap.add_argument("--tracking-out", type=Path, default=TRACKING_RESULTS)
     args = ap.parse_args(argv)
     rows: list[dict[str, object]] = []
     X, U = seed_constraints()
@@ -312,6 +381,8 @@ def main(argv: list[str] | None = None) -> int:
             f"{r['case']:<18} {r['method']:<16} {r['median_ms']:>10.2f} {r['p90_ms']:>9.2f} {r['facets']!s:>7}  {note}"
         )
     print(f"wrote {args.out}")
+    if not args.skip_tracking:
+        tracking_block(args.tracking_out, say)
     if not args.skip_stress:
         stress_block(args.stress_k, args.stress_certify, args.stress_out, say)
     return 0
