@@ -102,7 +102,11 @@ SET_CASES = [
     ("mpc1", ["reference=5"], "reference must be one of ['circle', 'figure_eight', "),
     ("mpc1", ["reference_params=5"], "reference_params must be a mapping of reference parameters"),
     ("mpc1", ["reference_params=[1, 2]"], "reference_params must be a mapping"),
-    ("mpc1", ["reference_params={radius: -1}"], "reference_params: radius must be a finite"),
+    (
+        "mpc1",
+        ["reference_params={radius: -1}"],
+        "reference_params: Circle: radius must be a finite",
+    ),
     (
         "mpc1",
         ["reference_params={radiux: 1}"],
