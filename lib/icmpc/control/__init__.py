@@ -29,7 +29,7 @@ from .interpolation import (
     design_tracking_ic,
 )
 from .lqr import LQR, dlqr
-from .mpc import MPC, condense, condense_loop
+from .mpc import MPC, LinearMPC, condense, condense_loop
 from .vertex import MinkowskiControl, VertexControl
 
 __all__ = [
@@ -43,6 +43,7 @@ __all__ = [
     "ICResult",
     "ImprovedInterpolationControl",
     "InterpolationControl",
+    "LinearMPC",
     "MPCResult",
     "MinkowskiControl",
     "MinkowskiResult",

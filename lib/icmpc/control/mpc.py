@@ -7,8 +7,10 @@ import math
 import time
 from typing import Any, Literal
 
+import daqp
 import numpy as np
 import qpsolvers
+import scipy.linalg
 from numpy.typing import ArrayLike, NDArray
 
 from .._check import (
@@ -20,12 +22,14 @@ from .._check import (
     positive_int,
     show,
 )
+from .._lp import solve_lp
 from ..errors import DimensionError, InfeasibleError, SolverError
 from ..models import tracking_error_prediction
+from ..polytope import Polytope
 from ..references import RefSamples
-from .base import DEFAULT_QP_SOLVER, MPCResult
+from .base import DEFAULT_QP_SOLVER, InputSet, MPCResult, check_state
 
-__all__ = ["MPC", "condense", "condense_loop", "robot_frame_model"]
+__all__ = ["MPC", "LinearMPC", "condense", "condense_loop", "robot_frame_model"]
 
 Array = NDArray[np.float64]
 
@@ -328,4 +332,162 @@ class MPC:
         u = ur[0] + du[:m]
         return MPCResult(
             u=u, solve_time=time.perf_counter() - t0, cost=cost, u_plan=du.reshape(N, m)
+        )
+
+
+class LinearMPC:
+    r"""MPC of a linear model with state, input and terminal constraints (issue 8): the MPC
+    of the fair IC-versus-MPC study, on the same model, sets and weights as IC.
+
+    .. math::
+
+        \min_{u_0..u_{N-1}} \sum_{t=0}^{N-1} (x_t^T Q x_t + u_t^T R u_t) + x_N^T P x_N
+        \quad \text{s.t.}\quad x_{t+1} = A x_t + B u_t,\ u_t \in U,\ x_t \in X\ (t \ge 1),
+        \ x_N \in T,
+
+    with P the solution of the DARE of (A, B, Q, R) by default and T the terminal set (e.g.
+    :math:`\Omega_{max}` of the same LQR gain). With x_0 in X, the feasible set is exactly the
+    N-step controllable set of T within X, i.e. :math:`C_N(T)` of Algorithm 4 (tested on a
+    grid). Condensed to a QP in the input sequence (as (2.11)) and solved by DAQP; a failure
+    of the QP solver is no verdict: the state is declared infeasible only when a phase-1 LP
+    (HiGHS) finds no feasible input sequence, and if the QP still fails on a feasible state,
+    the phase-1 point is returned (status ``"feasible"``). Inputs are returned inside U.
+    ``control(x)`` takes the state (for the tracking model, the robot-frame error)."""
+
+    def __init__(
+        self,
+        A: ArrayLike,
+        B: ArrayLike,
+        Q: ArrayLike,
+        R: ArrayLike,
+        N: int,
+        X: Polytope,
+        U: Polytope,
+        terminal: Polytope | None = None,
+        P: ArrayLike | None = None,
+    ) -> None:
+        who = "LinearMPC"
+        A_ = as_float_array(who, "A", A, "a finite square matrix")
+        if A_.ndim != 2 or A_.shape[0] != A_.shape[1]:
+            raise DimensionError(f"{who}: A must be a square matrix, got shape {A_.shape}")
+        n = A_.shape[0]
+        B_ = as_float_array(who, "B", B, "a finite matrix").reshape(n, -1)
+        m = B_.shape[1]
+        N = positive_int(who, "the horizon N", N)
+        Q_ = finite_matrix(who, "Q", Q, n, n)
+        R_ = finite_matrix(who, "R", R, m, m)
+        if np.min(np.linalg.eigvalsh((R_ + R_.T) / 2)) <= 0:
+            raise DimensionError(f"{who}: R must be positive definite")
+        if P is None:
+            try:
+                P_ = scipy.linalg.solve_discrete_are(A_, B_, Q_, R_)
+            except (np.linalg.LinAlgError, ValueError) as e:
+                raise SolverError(f"{who}: the DARE for the terminal cost failed: {e}") from e
+        else:
+            P_ = finite_matrix(who, "P", P, n, n)
+        for name, S, d in (("X", X, n), ("U", U, m)) + (
+            (("terminal", terminal, n),) if terminal is not None else ()
+        ):
+            if not isinstance(S, Polytope) or S.dim != d:
+                raise DimensionError(f"{who}: {name} must be a Polytope in R^{d}")
+        self.n, self.m, self.N = n, m, int(N)
+        self.A, self.B, self.Q, self.R, self.P = A_, B_, Q_, R_, P_
+        self.X, self.U, self.terminal = X.minimal(), U.minimal(), terminal
+        Fx, gx, _ = self.X._normalized
+        Fu, gu, _ = self.U._normalized
+        self.inputs = InputSet(Fu, gu)
+        self._Fx, self._gx = Fx, gx
+        # prediction x_t = Phi_t x0 + Gam_t u, t = 1..N
+        As = np.broadcast_to(A_, (N, n, n)).copy()
+        Bs = np.broadcast_to(B_, (N, n, m)).copy()
+        Phi, Gam = condense_loop(As, Bs)
+        self._Phi, self._Gam = Phi, Gam
+        Qbar = np.kron(np.eye(N), Q_)
+        Qbar[-n:, -n:] = P_
+        Rbar = np.kron(np.eye(N), R_)
+        H = 2.0 * (Gam.T @ Qbar @ Gam + Rbar)
+        self._H = 0.5 * (H + H.T)
+        self._F = 2.0 * Gam.T @ Qbar @ Phi  # f = F x0
+        self._Qbar, self._Q0 = Qbar, Q_
+        # constraints G u <= h0 + E x0: inputs, states t = 1..N, terminal
+        rows_G = [np.kron(np.eye(N), Fu)]
+        rows_h = [np.tile(gu, N)]
+        rows_E = [np.zeros((N * Fu.shape[0], n))]
+        FxN = np.kron(np.eye(N), Fx)
+        rows_G.append(FxN @ Gam)
+        rows_h.append(np.tile(gx, N))
+        rows_E.append(-FxN @ Phi)
+        if terminal is not None:
+            Ft, gt, _ = terminal.minimal()._normalized
+            rows_G.append(Ft @ Gam[-n:])
+            rows_h.append(gt)
+            rows_E.append(-Ft @ Phi[-n:])
+        self._G = np.vstack(rows_G)
+        self._h0 = np.concatenate(rows_h)
+        self._E = np.vstack(rows_E)
+
+    def _h(self, x: Array) -> Array:
+        return self._h0 + self._E @ x
+
+    def is_feasible(self, x: ArrayLike, tol: float = 1e-9) -> bool:
+        """Whether some admissible input sequence meets every constraint from x (x in X and a
+        phase-1 LP by HiGHS, feasibility measured in the rows' own units, to ``tol``)."""
+        x_ = check_state(x, self.n, "LinearMPC")
+        if np.any(self._Fx @ x_ > self._gx + tol):
+            return False
+        return self._phase1(x_)[0] <= tol
+
+    def _phase1(self, x: Array) -> tuple[float, Array]:
+        """min t s.t. G u <= h + t (rows normalized): t <= 0 iff feasible."""
+        G, h = self._G, self._h(x)
+        nr = np.linalg.norm(G, axis=1)
+        nr[nr == 0] = 1.0
+        Gn, hn = G / nr[:, None], h / nr
+        Nm = self.N * self.m
+        cst = np.zeros(Nm + 1)
+        cst[-1] = 1.0
+        res = solve_lp(
+            cst,
+            np.hstack([Gn, -np.ones((G.shape[0], 1))]),
+            hn,
+            lb=np.r_[np.full(Nm, -np.inf), -1.0],
+        )
+        if res.status != "optimal" or res.x is None:
+            return float("inf"), np.zeros(Nm)
+        return float(res.x[-1]), res.x[:Nm]
+
+    def control(self, x: ArrayLike) -> MPCResult:
+        """The first input of the optimal sequence at state x; raises InfeasibleError when no
+        admissible sequence exists (confirmed by the phase-1 LP)."""
+        t0 = time.perf_counter()
+        x_ = check_state(x, self.n, "LinearMPC")
+        if np.any(self._Fx @ x_ > self._gx * (1 + 1e-9) + 1e-12):
+            raise InfeasibleError(f"LinearMPC: x = {np.array2string(x_, precision=4)} is outside X")
+        h = self._h(x_)
+        f = self._F @ x_
+        z, _, flag, _ = daqp.solve(self._H, f, self._G, h, primal_tol=1e-10)
+        status = "optimal"
+        if int(flag) not in (1, 2):
+            t_feas, z_feas = self._phase1(x_)
+            if t_feas > 1e-9:
+                raise InfeasibleError(
+                    f"LinearMPC: no admissible input sequence from x = "
+                    f"{np.array2string(x_, precision=4)} (phase-1 infeasibility {t_feas:.3g}): x "
+                    f"is outside the feasible set C_{self.N}"
+                )
+            # feasible: retry cold with the bounds relaxed by the phase-1 value, else use it
+            z, _, flag, _ = daqp.solve(
+                self._H, f, self._G, h + max(t_feas, 0.0) + 1e-12, primal_tol=1e-10
+            )
+            if int(flag) not in (1, 2):
+                z, status = z_feas, "feasible"
+        z = np.asarray(z, dtype=float)
+        u = self.inputs.admissible(z[: self.m].copy())
+        cost = float(
+            0.5 * z @ self._H @ z
+            + f @ z
+            + x_ @ (self._Phi.T @ self._Qbar @ self._Phi + self._Q0) @ x_
+        )
+        return MPCResult(
+            u=u, status=status, solve_time=time.perf_counter() - t0, cost=cost, u_plan=z
         )
