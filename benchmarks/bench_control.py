@@ -70,8 +70,8 @@ def per_call(fn: Callable[[Any], object], inputs: Sequence[Any], repeats: int = 
 
 
 def stats(case: str, method: str, times: list[float]) -> dict[str, Any]:
-    q = statistics.quantiles(times, n=10)
-    q100 = statistics.quantiles(times, n=100)
+    q = statistics.quantiles(times, n=10, method="inclusive")
+    q100 = statistics.quantiles(times, n=100, method="inclusive")  # within [min, max]
     return {
         "case": case,
         "method": method,

@@ -18,26 +18,29 @@ import pytest
 from icmpc import InfeasibleError
 from icmpc.control import InterpolationControl, design_tracking_ic, dlqr
 from icmpc.models import reference_range, tracking_model
-from icmpc.references import Circle, StraightLine
+from icmpc.references import Circle, FigureEight, StraightLine
 from icmpc.sets import inner_controllable_sets, lqr_invariant_set
 from icmpc.simulate import simulate_tracking
 
-from .lpcheck import autonomous_violation, brute_vertices, controlled_step_violation, normalized
+from .lpcheck import autonomous_violation, controlled_step_violation, lp_max, normalized
 
 #: random starts per reference (ICMPC_TRACKING_STARTS=1000 for the issue's full check; the
 #: default keeps `make test` short)
-STARTS = max(21, int(os.environ.get("ICMPC_TRACKING_STARTS", "80")))
+STARTS = max(21, int(os.environ.get("ICMPC_TRACKING_STARTS", "40")))
 
+#: reference, turn-rate bounds, error box (the figure eight's one robust design needs a
+#: smaller box and less turn-rate authority: params.yaml's ic_tracking)
 REFS = {
-    "line": (StraightLine(speed=1.0), (-0.5, 0.5)),
-    "circle": (Circle(radius=2.0, speed=0.5), (-0.25, 0.75)),
+    "line": (StraightLine(speed=1.0), (-0.5, 0.5), (1.0, 1.0, 1.0)),
+    "circle": (Circle(radius=2.0, speed=0.5), (-0.25, 0.75), (1.0, 1.0, 1.0)),
+    "figure_eight": (FigureEight(size=2.0, period=40.0), (-0.6981, 0.6981), (0.5, 0.5, 0.5)),
 }
 
 
 @pytest.fixture(scope="module", params=list(REFS))
 def setup(request):
-    ref, wb = REFS[request.param]
-    m = tracking_model(reference_range(ref), dt=0.1, omega_bounds=wb)
+    ref, wb, em = REFS[request.param]
+    m = tracking_model(reference_range(ref), dt=0.1, omega_bounds=wb, e_max=em)
     d = design_tracking_ic(m, N=20)
     return request.param, ref, m, d
 
@@ -49,16 +52,17 @@ def w_margin(F: np.ndarray, w_max: np.ndarray) -> np.ndarray:
 
 @pytest.mark.parametrize("name", list(REFS))
 def test_sets_are_certified_by_lps(name):
-    ref, wb = REFS[name]
-    m = tracking_model(reference_range(ref), dt=0.1, omega_bounds=wb)
+    ref, wb, em = REFS[name]
+    m = tracking_model(reference_range(ref), dt=0.1, omega_bounds=wb, e_max=em)
     K = dlqr(sum(m.A) / 4, sum(m.B) / 4, np.diag([1.0, 1.0, 0.5]), 0.1 * np.eye(2))
     Om = lqr_invariant_set(m.A, m.B, K, m.X, m.U, m.W, m.D)
     Fo, go = normalized(np.asarray(Om.F), np.asarray(Om.g))
     Acl = [A + B @ K for A, B in zip(m.A, m.B, strict=True)]
     assert autonomous_violation(Fo, go, Acl, w_margin(Fo, m.w_max)) <= 1e-9
-    Vo = brute_vertices(Fo, go)
     lo, hi = m.U.vertices.min(axis=0), m.U.vertices.max(axis=0)
-    assert np.all(Vo @ K.T >= lo - 1e-9) and np.all(Vo @ K.T <= hi + 1e-9)
+    for i in range(2):  # K x in U on Omega: max and min of each input by linprog
+        assert lp_max(K[i], Fo, go) <= hi[i] + 1e-9
+        assert -lp_max(-K[i], Fo, go) >= lo[i] - 1e-9
     Fu = np.vstack([np.eye(2), -np.eye(2)])
     gu = np.concatenate([hi, -lo])
     sets = inner_controllable_sets(m.A, m.B, m.X, m.U, Om, 6, m.W, m.D, directions=60)

@@ -14,7 +14,8 @@ from dataclasses import dataclass, field
 import daqp
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
-from scipy.linalg.lapack import dgesv as _dgesv
+from scipy.linalg.lapack import dgetrf as _dgetrf
+from scipy.linalg.lapack import dgetrs as _dgetrs
 
 from .. import _lp
 from .._lp import solve_lp
@@ -153,6 +154,7 @@ class StepLP:
         self._model: daqp.Model | None = None
         self._Gfull = np.vstack([np.eye(nb), self.G])  # simple bounds, then the rows
         self._lower_nb = self._lower[:nb]
+        self._negc = -self.c
         #: how many solves were not certified by DAQP and went to HiGHS (a diagnostic)
         self.fallbacks = 0
         #: whether the last solve's optimum is certified unique (a strictly complementary
@@ -210,20 +212,19 @@ class StepLP:
         low = lam[act] < 0  # active at a lower bound (lam < 0 in DAQP's convention)
         if low.any():
             b[low] = self._lower[act[low]]
-        _, _, zp, info = _dgesv(Ga, b)  # LAPACK directly: 1 us, not 4
+        lu, piv, info = _dgetrf(Ga)  # LAPACK directly, one LU for both systems
         if info != 0:  # singular active set (degenerate vertex)
             return z, False
-        scale = 1.0 + float(np.max(np.abs(b)))
-        viol = max((self._Gfull @ zp - self._bu).max(), (self._lower_nb - zp).max())
-        if viol > 1e-12 * scale:
+        zp, info = _dgetrs(lu, piv, b)
+        tol = 1e-12 * (1.0 + abs(b).max())
+        if (self._Gfull @ zp - self._bu).max() > tol or (self._lower_nb - zp).max() > tol:
             return z, False
-        _, _, mu, info = _dgesv(Ga.T.copy(), -self.c)
-        if info != 0:
-            return z, False
-        ok = bool(np.all(mu[~low] >= -1e-10) and np.all(mu[low] <= 1e-10))
-        # strictly complementary (every active multiplier away from 0): the optimum is the
-        # unique minimizer, no tie-break needed
-        self.last_unique = ok and bool(np.min(np.abs(mu)) > 1e-9)
+        mu, info = _dgetrs(lu, piv, self._negc, trans=1)  # G_act^T mu = -c
+        # signs of optimality: mu >= 0 on upper bounds, <= 0 on lower bounds; strictly
+        # complementary (every active multiplier away from 0): the unique minimizer
+        ms = float((mu * np.where(low, -1.0, 1.0)).min())
+        ok = ms >= -1e-10
+        self.last_unique = ms > 1e-9
         return np.asarray(zp, dtype=float), ok
 
     def solve_cold(self, h: Array) -> tuple[Array, int]:
