@@ -166,3 +166,19 @@ def test_minkowski_control_lqr_tie_break_is_history_free(nominal10):
         u = mk2.control(pts[i]).u
         assert np.max(np.abs(u)) <= U_MAX + 1e-12
         np.testing.assert_allclose(u, ref[i], atol=1e-9, rtol=0)
+
+
+def test_the_boundary_fallbacks_of_the_improved_ic(nominal10):
+    """The points used when both solvers fail on the boundary: the gauge of a vertex of C_N
+    in the implicit C_N is 1, and some admissible input keeps it in C_N (successor gauge
+    <= 1), both by HiGHS LPs; outside, the gauge names the excess."""
+    d = nominal10
+    lifted = ImprovedInterpolationControl.from_design(d, variant="lifted")
+    mink = ImprovedInterpolationControl.from_design(d, variant="minkowski")
+    for v in d.C_N.vertices:
+        gam, V = lifted._gauge(v)
+        assert gam == pytest.approx(1.0, abs=1e-7) and V.shape == (d.N,)
+        gs, zz = mink._successor_gauge(v)
+        assert gs <= 1.0 + 1e-7 and abs(zz[0]) <= 1.0 + 1e-9
+    gam, _ = lifted._gauge(1.5 * d.C_N.vertices[0])
+    assert gam == pytest.approx(1.5, rel=1e-6)

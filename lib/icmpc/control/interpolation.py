@@ -427,15 +427,17 @@ class ImprovedInterpolationControl:
         if flag == 1:
             c_star = min(1.0, max(0.0, float(z[-1])))
         else:
-            gam, V = self._gauge(x_ if self.variant == "lifted" else self._A @ x_)
-            if self.variant == "minkowski":
-                # no u steers x into C_N: the successor's gauge under the best admissible u
-                gam = self._successor_gauge(x_)
+            # the feasible set is at most the point c = 1 (x, or for the Minkowski variant the
+            # successor, on the boundary of C_N): its gauge decides, its LP gives the point
+            if self.variant == "lifted":
+                gam, V = self._gauge(x_)
+                z = np.concatenate([x_, V, [1.0]])
+            else:
+                gam, zz = self._successor_gauge(x_)  # (u, V) with r_o = 0
+                z = np.concatenate([zz[:m], np.zeros(n), zz[m:], [1.0]])
             if gam > 1 + self.tol:
                 raise _outside(x_, gam, f"the implicit C_{N} (1.17)")
-            # boundary: the feasible set is the point c = 1; build it from the gauge LP
             c_star = 1.0
-            z = self._boundary_point(x_, V)
         zr = (
             z[:-1].copy()
             if flag == 1 and self._lp.last_unique
@@ -455,39 +457,16 @@ class ImprovedInterpolationControl:
             u=u, solve_time=time.perf_counter() - t0, c=c_star, r_v=x_next - r_o, r_o=r_o
         )
 
-    def _successor_gauge(self, x: Array) -> float:
-        """min over u in U of the gauge of A x + B u in the implicit C_N (one HiGHS LP)."""
+    def _successor_gauge(self, x: Array) -> tuple[float, Array]:
+        """min over u in U of the gauge of A x + B u in the implicit C_N (one HiGHS LP), and
+        the minimizer (u, V)."""
         n, m, N = self.n, self.m, self.N
-        FN, gN = self._FN, self._gN
-        FNx, FNu = FN[:, :n], FN[:, n:]
-        Fu, gu = self.inputs._Fg, np.ones(self.inputs._Fg.shape[0])
+        FNx, FNu = self._FN[:, :n], self._FN[:, n:]
+        Fu = self.inputs._Fg  # rows F_u / g_u: F_u u <= g_u is Fu u <= 1
         # z = (u, V, lambda)
         G = np.vstack(
             [
-                np.hstack([FNx @ self._B, FNu, -gN[:, None]]),
-                np.hstack([Fu, np.zeros((Fu.shape[0], N * m + 1))]),
-            ]
-        )
-        cst = np.zeros(m + N * m + 1)
-        cst[-1] = 1.0
-        try:
-            res = solve_lp(cst, G, np.concatenate([-(FNx @ self._A @ x), gu]))
-        except SolverError:
-            return float("inf")
-        return float(res.fun) if res.status == "optimal" else float("inf")
-
-    def _boundary_point(self, x: Array, V: Array) -> Array:
-        """A point of the LP at c = 1 (lifted: (x, V, 1)); for the Minkowski variant the
-        successor's split is x+ itself (r_o = 0), with the best admissible input."""
-        n, m, N = self.n, self.m, self.N
-        if self.variant == "lifted":
-            return np.concatenate([x, V, [1.0]])
-        FN, gN = self._FN, self._gN
-        FNx, FNu = FN[:, :n], FN[:, n:]
-        Fu = self.inputs._Fg
-        G = np.vstack(
-            [
-                np.hstack([FNx @ self._B, FNu, -gN[:, None]]),
+                np.hstack([FNx @ self._B, FNu, -self._gN[:, None]]),
                 np.hstack([Fu, np.zeros((Fu.shape[0], N * m + 1))]),
             ]
         )
@@ -495,10 +474,11 @@ class ImprovedInterpolationControl:
         cst[-1] = 1.0
         try:
             res = solve_lp(cst, G, np.concatenate([-(FNx @ self._A @ x), np.ones(Fu.shape[0])]))
-            zz = res.x if res.x is not None else np.zeros(m + N * m + 1)
         except SolverError:
-            zz = np.zeros(m + N * m + 1)
-        return np.concatenate([zz[:m], np.zeros(n), zz[m : m + N * m], [1.0]])
+            return float("inf"), np.zeros(m + N * m)
+        if res.status != "optimal" or res.x is None:
+            return float("inf"), np.zeros(m + N * m)
+        return float(res.fun), res.x[:-1]
 
     def _tie_break(self, x: Array, h: Array, c_star: float, z_lp: Array) -> Array:
         """The unique minimizer of the weighted distance to (c x, 0) (lifted) or to
