@@ -125,7 +125,6 @@ class ExplicitInterpolationControl:
         self._FgN = FN / gN[:, None]
         self._part = self._build(V, Uv, O)
         p = self._part
-        # one product gives the gauge rows and the facet functions: [F_N/g_N; E] x + [0; e]
         # one product gives the gauge rows and every simplex's own plane c = a_s x + b_s:
         # [F_N/g_N; a] x + [0; b] (the simplices' planes, not qhull's facet equations: qhull
         # merges nearly coplanar facets, whose planes then differ by up to ~1e-6)
@@ -245,10 +244,10 @@ class ExplicitInterpolationControl:
     def control(self, x: ArrayLike) -> ICResult:
         r"""The explicit IC input at x; raises InfeasibleError outside C_N (gauge given).
 
-        One product :math:`[F_N/g_N; E] x + [0; e]` gives the gauge of x in :math:`C_N` and
-        every facet function; :math:`c^* = \max(0, \max_j (E x + e)_j)`, and
-        :math:`c^* = 0` is exactly :math:`x \in \Omega` (u = K x there). Then one affine
-        evaluation gives u and the split r_v."""
+        One product :math:`[F_N/g_N; a] x + [0; b]` gives the gauge of x in :math:`C_N` and
+        every simplex's plane; :math:`c^* = \max(0, \max_s (a_s^T x + b_s))`, and
+        :math:`c^* = 0` is exactly :math:`x \in \Omega` (u = K x there). Then the simplex
+        that holds x (:meth:`_locate`) and one affine evaluation give u and the split r_v."""
         t0 = time.perf_counter()
         if type(x) is np.ndarray and x.dtype == np.float64 and x.shape == self._shape:
             x_ = x  # the hot path (NaN is caught by the gauge test below)
