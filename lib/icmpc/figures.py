@@ -320,8 +320,9 @@ def partition(
     its own affine law, coloured by region, and Omega (u = K x) in grey."""
     fig, ax = plt.subplots(figsize=(HALF_WIDTH, 3.3))
     cmap = plt.get_cmap("tab20")
+    colours = [cmap(i) for i in range(20) if i not in (14, 15)]  # no greys: Omega is grey
     for k, V in enumerate(regions):
-        ax.fill(V[:, 0], V[:, 1], color=cmap(k % 20), lw=0.3, ec="white", alpha=0.9)
+        ax.fill(V[:, 0], V[:, 1], color=colours[k % len(colours)], lw=0.3, ec="white", alpha=0.9)
     O = _closed(Omega.vertices)
     ax.fill(O[:, 0], O[:, 1], color="0.75", ec="k", lw=0.6, label=r"$\Omega_{max}$: $u = Kx$")
     C = _closed(C_N.vertices)
