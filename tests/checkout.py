@@ -39,7 +39,8 @@ def copy_checkout(dst: Path, edit: dict[str, object] | None = None) -> Path:
             shutil.copytree(ROOT / d, dst / d, dirs_exist_ok=True)
     if (ROOT / "report/report.pdf").is_file():
         shutil.copy2(ROOT / "report/report.pdf", dst / "report/report.pdf")
-    shutil.copytree(ROOT / ".dvc" / "cache", dst / ".dvc" / "cache", dirs_exist_ok=True)
+    if (ROOT / ".dvc" / "cache").is_dir():  # a fresh clone has none until dvc repro ran
+        shutil.copytree(ROOT / ".dvc" / "cache", dst / ".dvc" / "cache", dirs_exist_ok=True)
     (dst / ".venv").symlink_to(ROOT / ".venv")
     if edit:
         d = yaml.safe_load((dst / "params.yaml").read_text())
