@@ -43,10 +43,10 @@ def _default_out(section: str, out: str | None) -> Path:
 
 
 def _where(out: Path, section: str) -> str:
-    return (
-        f"{out / 'results' / section}/, {out / 'figures' / section}/, "
-        f"{out / 'recordings' / section}.rrd"
-    )
+    rec = out / "recordings" / section
+    # a section with several recordings (ic_tracking: one per reference) writes a folder
+    recordings = f"{rec}/" if rec.is_dir() else f"{rec}.rrd"
+    return f"{out / 'results' / section}/, {out / 'figures' / section}/, {recordings}"
 
 
 def _parser() -> argparse.ArgumentParser:
