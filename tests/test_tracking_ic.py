@@ -17,7 +17,7 @@ import pytest
 
 from icmpc import InfeasibleError
 from icmpc.control import InterpolationControl, design_tracking_ic, dlqr
-from icmpc.models import reference_range, tracking_model
+from icmpc.models import pose_from_error, reference_range, tracking_model
 from icmpc.references import Circle, FigureEight, StraightLine
 from icmpc.sets import inner_controllable_sets, lqr_invariant_set
 from icmpc.simulate import simulate_tracking
@@ -78,10 +78,7 @@ def test_sets_are_certified_by_lps(name):
 
 
 def _pose_from_error(ref, e: np.ndarray) -> np.ndarray:
-    r0 = ref.sample(0.0)
-    th = r0.theta[0] - e[2]
-    c, s = np.cos(th), np.sin(th)
-    return np.array([r0.x[0] - (c * e[0] - s * e[1]), r0.y[0] - (s * e[0] + c * e[1]), th])
+    return pose_from_error(ref.sample(0.0).pose[0], e)
 
 
 def test_closed_loops_on_the_unicycle(setup):

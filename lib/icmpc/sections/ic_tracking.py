@@ -77,7 +77,7 @@ def run(params: dict[str, Any], out_dir: str | Path = ".") -> SectionResult:
     sets_out: dict[str, Any] = {}
     trajs: dict[str, Trajectory] = {}
     timings: dict[str, Any] = {}
-    runs: dict[str, tuple[Any, Any, Trajectory]] = {}
+    runs: dict[str, tuple[Reference, Any, Any, Trajectory]] = {}
     for name in REFERENCES:  # every design and closed loop first: nothing is written on failure
         r = q[name]
         ref = _reference(name, r)
@@ -105,17 +105,14 @@ def run(params: dict[str, Any], out_dir: str | Path = ".") -> SectionResult:
         traj = simulate_tracking(
             ic, ref, pose_from_error(ref.sample(0.0).pose[0], e0), q["steps"], q["dt"], model=model
         )
-        runs[name] = (model, design, traj)
+        runs[name] = (ref, model, design, traj)
     for name in REFERENCES:
-        model, design, traj = runs[name]
-        ref = _reference(name, q[name])
+        ref, model, design, traj = runs[name]
         rr = model.reference
         trajs[name] = traj
         assert traj.c is not None
         E, u = traj.error, traj.u
-        ref_in = np.array(
-            [ref.sample(k * q["dt"]).inputs[0] for k in range(traj.steps)]
-        )  # (v_r, omega_r) per step
+        ref_in = ref.sample(traj.t[:-1]).inputs  # (v_r, omega_r) per step
         u_tr = np.column_stack(
             [ref_in[:, 0] * np.cos(E[:-1, 2]) - u[:, 0], ref_in[:, 1] - u[:, 1]]
         )  # the transformed inputs the IC chose
