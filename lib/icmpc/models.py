@@ -468,6 +468,14 @@ class TrackingModel:
         u_ = np.asarray(u, dtype=float)
         return np.array([v_r * np.cos(e_[2]) - u_[0], omega_r - u_[1]])
 
+    def member(self, omega: ArrayLike, sigma: ArrayLike) -> tuple[Array, Array]:
+        r"""The model's (A, B) at the parameters (omega, sigma) (1-D arrays of equal length,
+        or scalars): stacks of shape (K, 3, 3) and (K, 3, 2). At
+        :math:`\omega = \omega_r`, :math:`\sigma = v_r` this is the linearization at
+        e = 0, u = 0, the prediction model of :class:`~icmpc.control.TrackingMPC`; inside the
+        parameter box it is a convex combination of the corner systems (:meth:`weights`)."""
+        return _lpv_matrices(omega, sigma, self.reference.omega_mid, self.dt)
+
     def weights(self, omega: ArrayLike, sigma: ArrayLike) -> Array:
         """Convex weights of the four corner systems for parameters (omega, sigma) (rows):
         bilinear interpolation, order (omega_min, sigma_min), (omega_min, sigma_max),
@@ -477,6 +485,27 @@ class TrackingModel:
         a = (np.asarray(omega, dtype=float) - w0) / (w1 - w0)
         b = (np.asarray(sigma, dtype=float) - s0) / (s1 - s0) if s1 > s0 else 0.0 * a
         return np.stack([(1 - a) * (1 - b), (1 - a) * b, a * (1 - b), a * b], -1)
+
+
+def _lpv_matrices(
+    omega: ArrayLike, sigma: ArrayLike, wbar: float, dt: float
+) -> tuple[Array, Array]:
+    """A(omega, sigma), B(omega) of :class:`TrackingModel` (stacks over the parameters)."""
+    w = np.atleast_1d(np.asarray(omega, dtype=float))
+    sg = np.atleast_1d(np.asarray(sigma, dtype=float))
+    w, sg = np.broadcast_arrays(w, sg)
+    K = w.shape[0]
+    A = np.zeros((K, 3, 3))
+    A[:, 0, 0] = A[:, 1, 1] = A[:, 2, 2] = 1.0
+    A[:, 0, 1] = w * dt
+    A[:, 0, 2] = dt * dt * (w - wbar / 2) * sg
+    A[:, 1, 0] = -w * dt
+    A[:, 1, 2] = dt * sg
+    B = np.zeros((K, 3, 2))
+    B[:, 0, 0] = dt
+    B[:, 1, 0] = -w * dt * dt / 2
+    B[:, 2, 1] = dt
+    return A, B
 
 
 def tracking_model(
@@ -529,19 +558,8 @@ def tracking_model(
             )
     s0, s1 = r.v_min * float(_sinc(E)), r.v_max
     wbar = r.omega_mid
-    As, Bs = [], []
-    for w in (w0, w1):
-        for sg in (s0, s1):
-            As.append(
-                np.array(
-                    [
-                        [1.0, w * dt, dt * dt * (w - wbar / 2) * sg],
-                        [-w * dt, 1.0, dt * sg],
-                        [0.0, 0.0, 1.0],
-                    ]
-                )
-            )
-            Bs.append(np.array([[dt, 0.0], [-w * dt * dt / 2, 0.0], [0.0, dt]]))
+    Ac, Bc = _lpv_matrices([w0, w0, w1, w1], [s0, s1, s0, s1], wbar, dt)
+    As, Bs = list(Ac), list(Bc)
     # the remainder bound over (phi, phi_r); e1, e2, u1 enter linearly, v_r as a factor
     phi = np.linspace(w0 * dt, w1 * dt, int(grid))
     nr = 1 if r.omega_max == r.omega_min else max(2, int(grid) // 10)

@@ -13,7 +13,9 @@ When the reference moves, a start can become infeasible (the report's open probl
 :class:`~icmpc.errors.InfeasibleError` with a note on the other two options;
 ``"freeze"`` holds the reference (stationary, zero feed-forward) until the error is back
 inside the controller's feasible set, the report's own trick; soft state constraints are the
-third option, for MPC: ``MPC(..., soft_state=True)``.
+third option, for MPC: ``MPC(..., soft_state=True)``. ``"stop"`` (tracking only) ends the run
+at that step and returns it (``Trajectory.infeasible_at``): what a region-of-attraction sweep
+needs.
 """
 
 from __future__ import annotations
@@ -68,6 +70,9 @@ class Trajectory:
     c: Array | None = None
     cost: Array | None = None
     frozen: NDArray[np.bool_] | None = None
+    #: the step at which the controller found no admissible input (``on_infeasible="stop"``):
+    #: the run ends there, the state and error at that step are the last rows
+    infeasible_at: int | None = None
 
     @property
     def steps(self) -> int:
@@ -178,7 +183,7 @@ def simulate_tracking(
     steps: int,
     dt: float,
     speed: float | None = None,
-    on_infeasible: Literal["raise", "freeze"] = "raise",
+    on_infeasible: Literal["raise", "freeze", "stop"] = "raise",
     model: TrackingModel | None = None,
 ) -> Trajectory:
     r"""Tracking with the nonlinear unicycle (exact integration).
@@ -194,12 +199,14 @@ def simulate_tracking(
       :math:`e = (e_1, e_2, e_3)` and returns the transformed input u; the reference's
       feed-forward is added back, :math:`(v, \omega) = (v_r\cos e_3 - u_1, \omega_r - u_2)`
       (:meth:`~icmpc.models.TrackingModel.plant_inputs`). Any reference. The trajectory's
-      ``error`` holds e.
+      ``error`` holds e. A controller with ``uses_reference = True``
+      (:class:`~icmpc.control.TrackingMPC`) gets the reference window too,
+      ``control(e, window)``, sampled at k, ..., k + N.
     """
     who = "simulate_tracking"
     steps = positive_int(who, "steps", steps)
     dt = positive_float(who, "dt", dt)
-    one_of(who, "on_infeasible", on_infeasible, ("raise", "freeze"))
+    one_of(who, "on_infeasible", on_infeasible, ("raise", "freeze", "stop"))
     if not isinstance(reference, Reference):
         raise DimensionError(
             f"{who}: reference must be a Reference (StraightLine, Circle, ...), got "
@@ -217,7 +224,8 @@ def simulate_tracking(
             "the IC controllers track a straight line (Section 1.4.2); give a StraightLine "
             f"reference, or use MPC for a {type(reference).__name__}"
         )
-    horizon = ctrl.N if is_mpc else 1
+    wants_window = tracking and bool(getattr(ctrl, "uses_reference", False))
+    horizon = ctrl.N if is_mpc or wants_window else 1
     v_robot = (
         (reference.speed if isinstance(reference, StraightLine) else 1.0)
         if speed is None
@@ -226,6 +234,7 @@ def simulate_tracking(
     pose = np.asarray(pose0, dtype=float).reshape(3)
     tau = 0.0  # reference time: advances with the clock unless the reference is frozen
     poses, refs, errs, us, res, frozen = [pose], [], [], [], [], []
+    stopped: int | None = None
 
     def attempt(p: Array, window: RefSamples, k: int) -> tuple[Any, Array]:
         if is_mpc:
@@ -233,7 +242,7 @@ def simulate_tracking(
             return ctrl.control(p, window, step=k), e
         if tracking:
             e = robot_frame_error(p, window.pose[0])
-            return ctrl.control(e), e
+            return (ctrl.control(e, window) if wants_window else ctrl.control(e)), e
         assert isinstance(reference, StraightLine)
         e = line_error(p, (window.x[0], window.y[0]), reference.heading)
         return ctrl.control(e), e
@@ -244,6 +253,9 @@ def simulate_tracking(
         try:
             r, e = attempt(pose, win, k)
         except InfeasibleError as err:
+            if on_infeasible == "stop":
+                stopped = k
+                break
             if on_infeasible == "raise":
                 raise InfeasibleError(
                     f"step {k} (t = {k * dt:.3g} s): {err}. Options: "
@@ -287,14 +299,15 @@ def simulate_tracking(
         errs.append(line_error(pose, (last.x[0], last.y[0]), reference.heading))
     c, cost = _collect(res)
     return Trajectory(
-        t=np.arange(steps + 1, dtype=float) * dt,
+        t=np.arange(len(poses), dtype=float) * dt,
         state=np.array(poses),
         error=np.array(errs),
-        u=np.array(us),
+        u=np.array(us) if us else np.zeros((0, 2)),
         solve_time=np.array([r.solve_time for r in res]),
         status=tuple(r.status for r in res),
         reference=np.array(refs),
         c=c,
         cost=cost,
-        frozen=np.array(frozen),
+        frozen=np.array(frozen, dtype=bool),
+        infeasible_at=stopped,
     )

@@ -9,6 +9,8 @@
 - :func:`design_tracking_ic`: the tracking IC on the robot-frame error (both inputs,
   curved references, robust for the exact unicycle step)
 - :class:`MPC` (eqs. (2.5)-(2.11); ``prediction="frozen"`` is MPC1, ``"time-varying"`` MPC2)
+- :class:`LinearMPC` and :class:`TrackingMPC`: MPC with state, input and terminal
+  constraints on the IC's own model and sets (the fair IC-versus-MPC study)
 """
 
 from .base import (
@@ -29,7 +31,7 @@ from .interpolation import (
     design_tracking_ic,
 )
 from .lqr import LQR, dlqr
-from .mpc import MPC, LinearMPC, condense, condense_loop
+from .mpc import MPC, LinearMPC, TrackingMPC, condense, condense_loop
 from .vertex import MinkowskiControl, VertexControl
 
 __all__ = [
@@ -47,6 +49,7 @@ __all__ = [
     "MPCResult",
     "MinkowskiControl",
     "MinkowskiResult",
+    "TrackingMPC",
     "VertexControl",
     "VertexResult",
     "condense",

@@ -5,6 +5,7 @@ from __future__ import annotations
 import functools
 import math
 import time
+from dataclasses import dataclass
 from typing import Any, Literal
 
 import daqp
@@ -24,12 +25,19 @@ from .._check import (
 )
 from .._lp import solve_lp
 from ..errors import DimensionError, InfeasibleError, SolverError
-from ..models import tracking_error_prediction
+from ..models import TrackingModel, tracking_error_prediction
 from ..polytope import Polytope
 from ..references import RefSamples
 from .base import DEFAULT_QP_SOLVER, InputSet, MPCResult, check_state
 
-__all__ = ["MPC", "LinearMPC", "condense", "condense_loop", "robot_frame_model"]
+__all__ = [
+    "MPC",
+    "LinearMPC",
+    "TrackingMPC",
+    "condense",
+    "condense_loop",
+    "robot_frame_model",
+]
 
 Array = NDArray[np.float64]
 
@@ -335,7 +343,158 @@ class MPC:
         )
 
 
-class LinearMPC:
+@dataclass(frozen=True)
+class _CondensedQP:
+    r"""The condensed QP of a constrained linear MPC over one prediction model:
+    :math:`\min_u \tfrac12 u^T H u + (F x_0)^T u` s.t. :math:`G u \le h_0 + E x_0`, the
+    cost's constant :math:`x_0^T J_0 x_0`, and the first block of :math:`\Phi`, :math:`\Gamma`
+    (for the nominal prediction)."""
+
+    H: Array
+    F: Array
+    G: Array
+    h0: Array
+    E: Array
+    J0: Array
+    Gn: Array  # G with rows normalized (phase 1)
+    row_norm: Array
+
+
+class _ConstrainedMPC:
+    """What :class:`LinearMPC` and :class:`TrackingMPC` share: validation of the weights and
+    sets, the condensing of a model stack (A_t, B_t) with its constraints, and the solve with
+    its phase-1 confirmation."""
+
+    def _setup(
+        self,
+        who: str,
+        n: int,
+        m: int,
+        N: int,
+        Q: ArrayLike,
+        R: ArrayLike,
+        X: Polytope,
+        U: Polytope,
+        terminal: Polytope | None,
+    ) -> tuple[Array, Array]:
+        N = positive_int(who, "the horizon N", N)
+        Q_ = finite_matrix(who, "Q", Q, n, n)
+        R_ = finite_matrix(who, "R", R, m, m)
+        if not np.allclose(Q_, Q_.T) or np.min(np.linalg.eigvalsh((Q_ + Q_.T) / 2)) < -1e-12:
+            raise DimensionError(
+                f"{who}: Q must be symmetric positive semidefinite, got {show(Q_)}"
+            )
+        if not np.allclose(R_, R_.T) or np.min(np.linalg.eigvalsh((R_ + R_.T) / 2)) <= 0:
+            raise DimensionError(f"{who}: R must be symmetric positive definite, got {show(R_)}")
+        for name, S, d in (("X", X, n), ("U", U, m)) + (
+            (("terminal", terminal, n),) if terminal is not None else ()
+        ):
+            if not isinstance(S, Polytope) or S.dim != d:
+                raise DimensionError(f"{who}: {name} must be a Polytope in R^{d}")
+        self._who = who
+        self.n, self.m, self.N = n, m, int(N)
+        self.Q, self.R = Q_, R_
+        self.X, self.U, self.terminal = X.minimal(), U.minimal(), terminal
+        Fx, gx, _ = self.X._normalized
+        Fu, gu, _ = self.U._normalized
+        self.inputs = InputSet(Fu, gu)
+        self._Fx, self._gx, self._Fu, self._gu = Fx, gx, Fu, gu
+        self._terminal = None if terminal is None else terminal.minimal()._normalized[:2]
+        # the parts of the QP that do not depend on the prediction model
+        self._Qbar0 = np.kron(np.eye(self.N), Q_)
+        self._Rbar = np.kron(np.eye(self.N), R_)
+        self._Gu = np.kron(np.eye(self.N), Fu)
+        self._hu = np.tile(gu, self.N)
+        self._hx = np.tile(gx, self.N)
+        self._Eu = np.zeros((self.N * Fu.shape[0], n))
+        return Q_, R_
+
+    def _condensed(self, As: Array, Bs: Array, P: Array) -> _CondensedQP:
+        """The QP of the prediction x_{t+1} = A_t x_t + B_t u_t, t = 0..N-1 (A_t = As[t])."""
+        n, N = self.n, self.N
+        Phi, Gam = condense_loop(As, Bs)
+        Qbar = self._Qbar0.copy()
+        Qbar[-n:, -n:] = P
+        H = 2.0 * (Gam.T @ Qbar @ Gam + self._Rbar)
+        # constraints G u <= h0 + E x0: inputs, states t = 1..N (block t: Fx times the rows
+        # of x_t), terminal
+        nx = self._Fx.shape[0]
+        FG = np.matmul(self._Fx, Gam.reshape(N, n, -1)).reshape(N * nx, -1)
+        FP = np.matmul(self._Fx, Phi.reshape(N, n, n)).reshape(N * nx, n)
+        rows_G = [self._Gu, FG]
+        rows_h = [self._hu, self._hx]
+        rows_E = [self._Eu, -FP]
+        if self._terminal is not None:
+            Ft, gt = self._terminal
+            rows_G.append(Ft @ Gam[-n:])
+            rows_h.append(gt)
+            rows_E.append(-Ft @ Phi[-n:])
+        G = np.vstack(rows_G)
+        nr = np.linalg.norm(G, axis=1)
+        nr[nr == 0] = 1.0
+        return _CondensedQP(
+            H=0.5 * (H + H.T),
+            F=2.0 * Gam.T @ Qbar @ Phi,
+            G=G,
+            h0=np.concatenate(rows_h),
+            E=np.vstack(rows_E),
+            J0=Phi.T @ Qbar @ Phi + self.Q,
+            Gn=G / nr[:, None],
+            row_norm=nr,
+        )
+
+    def _phase1(self, qp: _CondensedQP, x: Array) -> tuple[float, Array]:
+        """min t s.t. G u <= h + t (rows normalized): t <= 0 iff feasible."""
+        hn = (qp.h0 + qp.E @ x) / qp.row_norm
+        Nm = self.N * self.m
+        cst = np.zeros(Nm + 1)
+        cst[-1] = 1.0
+        res = solve_lp(
+            cst,
+            np.hstack([qp.Gn, -np.ones((qp.G.shape[0], 1))]),
+            hn,
+            lb=np.r_[np.full(Nm, -np.inf), -1.0],
+        )
+        if res.status != "optimal" or res.x is None:
+            return float("inf"), np.zeros(Nm)
+        return float(res.x[-1]), res.x[:Nm]
+
+    def _feasible(self, qp: _CondensedQP, x: Array, tol: float) -> bool:
+        if np.any(self._Fx @ x > self._gx + tol):
+            return False
+        return self._phase1(qp, x)[0] <= tol
+
+    def _solve(self, qp: _CondensedQP, x: Array, t0: float) -> MPCResult:
+        who = self._who
+        if np.any(self._Fx @ x > self._gx * (1 + 1e-9) + 1e-12):
+            raise InfeasibleError(f"{who}: x = {np.array2string(x, precision=4)} is outside X")
+        h = qp.h0 + qp.E @ x
+        f = qp.F @ x
+        z, _, flag, _ = daqp.solve(qp.H, f, qp.G, h, primal_tol=1e-10)
+        status = "optimal"
+        if int(flag) not in (1, 2):
+            t_feas, z_feas = self._phase1(qp, x)
+            if t_feas > 1e-9:
+                raise InfeasibleError(
+                    f"{who}: no admissible input sequence from x = "
+                    f"{np.array2string(x, precision=4)} (phase-1 infeasibility {t_feas:.3g}): x "
+                    f"is outside the feasible set C_{self.N}"
+                )
+            # feasible: retry cold with the bounds relaxed by the phase-1 value, else use it
+            z, _, flag, _ = daqp.solve(
+                qp.H, f, qp.G, h + max(t_feas, 0.0) + 1e-12, primal_tol=1e-10
+            )
+            if int(flag) not in (1, 2):
+                z, status = z_feas, "feasible"
+        z = np.asarray(z, dtype=float)
+        u = self.inputs.admissible(z[: self.m].copy())
+        cost = float(0.5 * z @ qp.H @ z + f @ z + x @ qp.J0 @ x)
+        return MPCResult(
+            u=u, status=status, solve_time=time.perf_counter() - t0, cost=cost, u_plan=z
+        )
+
+
+class LinearMPC(_ConstrainedMPC):
     r"""MPC of a linear model with state, input and terminal constraints (issue 8): the MPC
     of the fair IC-versus-MPC study, on the same model, sets and weights as IC.
 
@@ -348,11 +507,12 @@ class LinearMPC:
     with P the solution of the DARE of (A, B, Q, R) by default and T the terminal set (e.g.
     :math:`\Omega_{max}` of the same LQR gain). With x_0 in X, the feasible set is exactly the
     N-step controllable set of T within X, i.e. :math:`C_N(T)` of Algorithm 4 (tested on a
-    grid). Condensed to a QP in the input sequence (as (2.11)) and solved by DAQP; a failure
-    of the QP solver is no verdict: the state is declared infeasible only when a phase-1 LP
-    (HiGHS) finds no feasible input sequence, and if the QP still fails on a feasible state,
-    the phase-1 point is returned (status ``"feasible"``). Inputs are returned inside U.
-    ``control(x)`` takes the state (for the tracking model, the robot-frame error)."""
+    grid). Condensed once to a QP in the input sequence (as (2.11)); per step only the linear
+    term and the constraint bounds change. Solved by DAQP; a failure of the QP solver is no
+    verdict: the state is declared infeasible only when a phase-1 LP (HiGHS) finds no
+    feasible input sequence, and if the QP still fails on a feasible state, the phase-1 point
+    is returned (status ``"feasible"``). Inputs are returned inside U. ``control(x)`` takes
+    the state (for the tracking model, the robot-frame error)."""
 
     def __init__(
         self,
@@ -373,121 +533,131 @@ class LinearMPC:
         n = A_.shape[0]
         B_ = as_float_array(who, "B", B, "a finite matrix").reshape(n, -1)
         m = B_.shape[1]
-        N = positive_int(who, "the horizon N", N)
-        Q_ = finite_matrix(who, "Q", Q, n, n)
-        R_ = finite_matrix(who, "R", R, m, m)
-        if np.min(np.linalg.eigvalsh((R_ + R_.T) / 2)) <= 0:
-            raise DimensionError(f"{who}: R must be positive definite")
-        if P is None:
-            try:
-                P_ = scipy.linalg.solve_discrete_are(A_, B_, Q_, R_)
-            except (np.linalg.LinAlgError, ValueError) as e:
-                raise SolverError(f"{who}: the DARE for the terminal cost failed: {e}") from e
-        else:
-            P_ = finite_matrix(who, "P", P, n, n)
-        for name, S, d in (("X", X, n), ("U", U, m)) + (
-            (("terminal", terminal, n),) if terminal is not None else ()
-        ):
-            if not isinstance(S, Polytope) or S.dim != d:
-                raise DimensionError(f"{who}: {name} must be a Polytope in R^{d}")
-        self.n, self.m, self.N = n, m, int(N)
-        self.A, self.B, self.Q, self.R, self.P = A_, B_, Q_, R_, P_
-        self.X, self.U, self.terminal = X.minimal(), U.minimal(), terminal
-        Fx, gx, _ = self.X._normalized
-        Fu, gu, _ = self.U._normalized
-        self.inputs = InputSet(Fu, gu)
-        self._Fx, self._gx = Fx, gx
-        # prediction x_t = Phi_t x0 + Gam_t u, t = 1..N
-        As = np.broadcast_to(A_, (N, n, n)).copy()
-        Bs = np.broadcast_to(B_, (N, n, m)).copy()
-        Phi, Gam = condense_loop(As, Bs)
-        self._Phi, self._Gam = Phi, Gam
-        Qbar = np.kron(np.eye(N), Q_)
-        Qbar[-n:, -n:] = P_
-        Rbar = np.kron(np.eye(N), R_)
-        H = 2.0 * (Gam.T @ Qbar @ Gam + Rbar)
-        self._H = 0.5 * (H + H.T)
-        self._F = 2.0 * Gam.T @ Qbar @ Phi  # f = F x0
-        self._Qbar, self._Q0 = Qbar, Q_
-        # constraints G u <= h0 + E x0: inputs, states t = 1..N, terminal
-        rows_G = [np.kron(np.eye(N), Fu)]
-        rows_h = [np.tile(gu, N)]
-        rows_E = [np.zeros((N * Fu.shape[0], n))]
-        FxN = np.kron(np.eye(N), Fx)
-        rows_G.append(FxN @ Gam)
-        rows_h.append(np.tile(gx, N))
-        rows_E.append(-FxN @ Phi)
-        if terminal is not None:
-            Ft, gt, _ = terminal.minimal()._normalized
-            rows_G.append(Ft @ Gam[-n:])
-            rows_h.append(gt)
-            rows_E.append(-Ft @ Phi[-n:])
-        self._G = np.vstack(rows_G)
-        self._h0 = np.concatenate(rows_h)
-        self._E = np.vstack(rows_E)
-
-    def _h(self, x: Array) -> Array:
-        return self._h0 + self._E @ x
+        Q_, R_ = self._setup(who, n, m, N, Q, R, X, U, terminal)
+        self.A, self.B = A_, B_
+        self.P = _terminal_cost(who, A_, B_, Q_, R_, P)
+        N = self.N
+        self._qp = self._condensed(
+            np.broadcast_to(A_, (N, n, n)).copy(), np.broadcast_to(B_, (N, n, m)).copy(), self.P
+        )
 
     def is_feasible(self, x: ArrayLike, tol: float = 1e-9) -> bool:
         """Whether some admissible input sequence meets every constraint from x (x in X and a
         phase-1 LP by HiGHS, feasibility measured in the rows' own units, to ``tol``)."""
-        x_ = check_state(x, self.n, "LinearMPC")
-        if np.any(self._Fx @ x_ > self._gx + tol):
-            return False
-        return self._phase1(x_)[0] <= tol
-
-    def _phase1(self, x: Array) -> tuple[float, Array]:
-        """min t s.t. G u <= h + t (rows normalized): t <= 0 iff feasible."""
-        G, h = self._G, self._h(x)
-        nr = np.linalg.norm(G, axis=1)
-        nr[nr == 0] = 1.0
-        Gn, hn = G / nr[:, None], h / nr
-        Nm = self.N * self.m
-        cst = np.zeros(Nm + 1)
-        cst[-1] = 1.0
-        res = solve_lp(
-            cst,
-            np.hstack([Gn, -np.ones((G.shape[0], 1))]),
-            hn,
-            lb=np.r_[np.full(Nm, -np.inf), -1.0],
-        )
-        if res.status != "optimal" or res.x is None:
-            return float("inf"), np.zeros(Nm)
-        return float(res.x[-1]), res.x[:Nm]
+        return self._feasible(self._qp, check_state(x, self.n, "LinearMPC"), tol)
 
     def control(self, x: ArrayLike) -> MPCResult:
         """The first input of the optimal sequence at state x; raises InfeasibleError when no
         admissible sequence exists (confirmed by the phase-1 LP)."""
         t0 = time.perf_counter()
-        x_ = check_state(x, self.n, "LinearMPC")
-        if np.any(self._Fx @ x_ > self._gx * (1 + 1e-9) + 1e-12):
-            raise InfeasibleError(f"LinearMPC: x = {np.array2string(x_, precision=4)} is outside X")
-        h = self._h(x_)
-        f = self._F @ x_
-        z, _, flag, _ = daqp.solve(self._H, f, self._G, h, primal_tol=1e-10)
-        status = "optimal"
-        if int(flag) not in (1, 2):
-            t_feas, z_feas = self._phase1(x_)
-            if t_feas > 1e-9:
-                raise InfeasibleError(
-                    f"LinearMPC: no admissible input sequence from x = "
-                    f"{np.array2string(x_, precision=4)} (phase-1 infeasibility {t_feas:.3g}): x "
-                    f"is outside the feasible set C_{self.N}"
-                )
-            # feasible: retry cold with the bounds relaxed by the phase-1 value, else use it
-            z, _, flag, _ = daqp.solve(
-                self._H, f, self._G, h + max(t_feas, 0.0) + 1e-12, primal_tol=1e-10
+        return self._solve(self._qp, check_state(x, self.n, "LinearMPC"), t0)
+
+
+def _terminal_cost(who: str, A: Array, B: Array, Q: Array, R: Array, P: ArrayLike | None) -> Array:
+    if P is not None:
+        return finite_matrix(who, "P", P, A.shape[0], A.shape[0])
+    try:
+        return np.asarray(scipy.linalg.solve_discrete_are(A, B, Q, R), dtype=float)
+    except (np.linalg.LinAlgError, ValueError) as e:
+        raise SolverError(f"{who}: the DARE for the terminal cost failed: {e}") from e
+
+
+def _snap(a: Array) -> Array:
+    """Reference speeds and turn rates rounded to 1e-12: a constant reference's samples differ
+    by rounding (~1e-16), and should give one prediction model, condensed once."""
+    return np.round(a, 12) + 0.0  # + 0.0: no negative zero in the cache key
+
+
+class TrackingMPC(_ConstrainedMPC):
+    r"""MPC1 and MPC2 of the fair study (issue 8) on the tracking IC's own model: the
+    robot-frame error :math:`e` with the transformed inputs :math:`u` of
+    :class:`~icmpc.models.TrackingModel`, its state box X, its input box U (so that v and
+    omega stay inside their bounds for every e in X), the IC's terminal set (the robust
+    :math:`\Omega` of the same LQR gain) and the DARE of the same centre system as terminal
+    cost, over the same N as the IC's :math:`C_N`.
+
+    The prediction model is the member of the model's family at the reference's own
+    parameters, :math:`\omega = \omega_r`, :math:`\sigma = v_r` (the linearization at e = 0,
+    :meth:`~icmpc.models.TrackingModel.member`):
+
+    - ``prediction="frozen"`` (MPC1): :math:`(v_r, \omega_r)` of the current reference point
+      over the whole horizon;
+    - ``prediction="time-varying"`` (MPC2): :math:`(v_r, \omega_r)` of the reference points
+      k + t along the horizon.
+
+    On the line and the circle both are the same time-invariant MPC, condensed once. The
+    controller is called with the error and the reference window
+    (``control(e, window)``, ``window`` from :meth:`~icmpc.references.Reference.sample` at
+    the times k, k + 1, ..., k + N); :func:`~icmpc.simulate.simulate_tracking` does this for
+    it (``uses_reference``). Every state of the IC's robust :math:`C_N` is feasible (the
+    robust set is controllable for every member sequence; tested)."""
+
+    uses_reference = True
+
+    def __init__(
+        self,
+        model: TrackingModel,
+        Q: ArrayLike,
+        R: ArrayLike,
+        N: int,
+        terminal: Polytope | None,
+        prediction: Literal["frozen", "time-varying"] = "frozen",
+        P: ArrayLike | None = None,
+    ) -> None:
+        who = "TrackingMPC"
+        if not isinstance(model, TrackingModel):
+            raise DimensionError(
+                f"{who}: model must be a TrackingModel, got {type(model).__name__}"
             )
-            if int(flag) not in (1, 2):
-                z, status = z_feas, "feasible"
-        z = np.asarray(z, dtype=float)
-        u = self.inputs.admissible(z[: self.m].copy())
-        cost = float(
-            0.5 * z @ self._H @ z
-            + f @ z
-            + x_ @ (self._Phi.T @ self._Qbar @ self._Phi + self._Q0) @ x_
+        self.prediction = one_of(who, "prediction", prediction, ("frozen", "time-varying"))
+        Q_ = np.asarray(Q, dtype=float)
+        R_ = np.asarray(R, dtype=float)
+        Q_ = np.diag(Q_) if Q_.ndim == 1 else Q_
+        R_ = np.diag(R_) if R_.ndim == 1 else R_
+        Q_, R_ = self._setup(who, 3, 2, N, Q_, R_, model.X, model.U, terminal)
+        self.model = model
+        Am = np.mean(np.array(model.A), axis=0)  # the centre system, as the IC's K
+        Bm = np.mean(np.array(model.B), axis=0)
+        self.P = _terminal_cost(who, Am, Bm, Q_, R_, P)
+        self._cache: dict[bytes, _CondensedQP] = {}
+
+    def _qp_for(self, v_r: Array, omega_r: Array) -> _CondensedQP:
+        key = np.concatenate([v_r, omega_r]).tobytes()
+        qp = self._cache.get(key)
+        if qp is None:
+            As, Bs = self.model.member(omega_r, v_r)
+            qp = self._condensed(As, Bs, self.P)
+            if len(self._cache) >= 64:  # a time-varying reference: keep the newest only
+                self._cache.pop(next(iter(self._cache)))
+            self._cache[key] = qp
+        return qp
+
+    def _window(self, window: RefSamples) -> tuple[Array, Array]:
+        if not isinstance(window, RefSamples):
+            raise DimensionError(
+                f"TrackingMPC: window must be RefSamples (Reference.sample at k, ..., k + N), "
+                f"got {type(window).__name__}"
+            )
+        if self.prediction == "frozen":
+            v0, w0 = _snap(np.array(window.v[:1], dtype=float)), _snap(np.array(window.omega[:1]))
+            return np.full(self.N, v0[0]), np.full(self.N, w0[0])
+        if window.t.shape[0] < self.N:
+            raise DimensionError(
+                f"TrackingMPC (time-varying) needs {self.N} reference samples (the horizon), "
+                f"got {window.t.shape[0]}"
+            )
+        return _snap(np.array(window.v[: self.N], dtype=float)), _snap(
+            np.array(window.omega[: self.N], dtype=float)
         )
-        return MPCResult(
-            u=u, status=status, solve_time=time.perf_counter() - t0, cost=cost, u_plan=z
-        )
+
+    def is_feasible(self, e: ArrayLike, window: RefSamples, tol: float = 1e-9) -> bool:
+        """Whether some admissible input sequence meets every constraint from e."""
+        qp = self._qp_for(*self._window(window))
+        return self._feasible(qp, check_state(e, 3, "TrackingMPC"), tol)
+
+    def control(self, e: ArrayLike, window: RefSamples) -> MPCResult:
+        """The transformed input u (in U) for the robot-frame error e; the feed-forward is
+        added back by :meth:`~icmpc.models.TrackingModel.plant_inputs`."""
+        t0 = time.perf_counter()
+        x = check_state(e, 3, "TrackingMPC")
+        return self._solve(self._qp_for(*self._window(window)), x, t0)
