@@ -37,7 +37,7 @@ stages:
     cmd: .venv/bin/python -m icmpc notebook comparison --out .
     deps: [notebooks/06_comparison.ipynb, lib/icmpc]
     params: [shared, comparison]
-    outs: [results/comparison/trajectory.csv, figures/comparison, recordings/comparison.rrd, build/notebooks/06_comparison.ipynb]
+    outs: [results/comparison/trajectory.csv, results/comparison/roa_line.csv, results/comparison/roa_circle.csv, results/comparison/roa_figure_eight.csv, results/comparison/roa_seed.csv, results/comparison/timing.json, figures/comparison, recordings/comparison.rrd, build/notebooks/06_comparison.ipynb]
     metrics: [results/comparison/metrics.json]
   ic_tracking:
     cmd: .venv/bin/python -m icmpc notebook ic_tracking --out .
@@ -46,8 +46,9 @@ stages:
     outs: [results/ic_tracking/line.csv, results/ic_tracking/circle.csv, results/ic_tracking/figure_eight.csv, results/ic_tracking/sets.json, results/ic_tracking/timing.json, figures/ic_tracking, recordings/ic_tracking, build/notebooks/07_ic_tracking.ipynb]
     metrics: [results/ic_tracking/metrics.json]
   report:
-    # the PDF from the deterministic outputs only (no timing.json); compute times come from
-    # the committed benchmark results (make bench regenerates them)
+    # compute times come from the committed benchmark results (make bench regenerates them)
+    # and, for the fair study, from the comparison's own timing.json (measured in its sweep:
+    # these numbers change from run to run, the others do not)
     cmd: .venv/bin/python -m icmpc report
     # the parameter tables of the report are read from params.yaml
     params: [shared, nominal_ic, robust_ic, improved_ic, mpc1, mpc2, comparison, ic_tracking]
@@ -69,6 +70,7 @@ stages:
       - results/mpc1/metrics.json
       - results/mpc2/metrics.json
       - results/comparison/metrics.json
+      - results/comparison/timing.json
       - results/ic_tracking/metrics.json
     outs: [report/report.pdf, report/generated]
 

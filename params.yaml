@@ -54,16 +54,25 @@ mpc2:
   reference: figure_eight
   reference_params: {size: 2.0, period: 40.0}
   on_infeasible: raise
-comparison:
-  v: 1.0
-  N: 10
-  horizon: 20
-  steps: 150
-  grid: 11
-  pose0: [0.0, -4.5, 2.5]
-  q_lateral: 1.0
-  q_heading: 1.0
-  r_omega: 1.0
+comparison:        # the fair IC-versus-MPC study (issue 8): IC, MPC1 and MPC2 on the same model,
+                   # sets, weights, N and starts (the tracking IC's design for each reference)
+  N: 20            # steps of the IC's C_N and the MPC horizon
+  steps: 150       # closed-loop steps per start
+  grid: 9          # grid points per axis of each region-of-attraction slice (raise for finer maps)
+  converge_tol: 0.01         # converged: final |e| <= this, with no constraint violated
+  directions: 150
+  Q: [1.0, 1.0, 0.5]
+  R: [0.1, 0.1]
+  v_bounds: [0.0, 2.0]
+  line: {speed: 1.0, e_max: [1.0, 1.0, 1.0], omega_delta: 0.5}
+  circle: {radius: 2.0, speed: 0.5, e_max: [1.0, 1.0, 1.0], omega_delta: 0.5}
+  figure_eight: {size: 2.0, period: 40.0, e_max: [0.5, 0.5, 0.5], omega_delta: 0.2}
+  seed: {v: 1.0, Q: [1.0, 1.0], R: 1.0}    # the seed's 2-D problem (x_max, u_max of shared)
+  # the original report's own comparison, kept as a row: improved IC (C_N with N steps, fixed
+  # speed) against MPC1 (its own horizon, free speed, no terminal ingredients)
+  original: {N: 10, horizon: 20, pose0: [0.0, -4.5, 2.5], q_lateral: 1.0, q_heading: 1.0, r_omega: 1.0}
+  scheduler: ""    # a Dask scheduler (tcp://host:8786); "": a local cluster on this machine
+  workers: 0       # local cluster workers; 0: one per core (results are the same for any)
 ic_tracking:       # the tracking IC (beyond the report): robot-frame error, both inputs
   N: 20            # steps of the inner-approximated robust C_N
   steps: 300

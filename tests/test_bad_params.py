@@ -159,9 +159,13 @@ SET_CASES = [
     ("improved_ic", ["pose0=[0, 9, 0]"], "the error of the start pose0 = [0.0, 9.0, 0.0]"),
     ("comparison", ["grid=0"], "grid must be a positive integer, got 0"),
     ("comparison", ["grid=1.5"], "grid must be a positive integer, got 1.5"),
-    ("comparison", ["q_lateral=0"], "q_lateral must be a positive number, got 0"),
-    ("comparison", ["r_omega=-1"], "r_omega must be a positive number, got -1"),
-    ("comparison", ["pose0=[1, 2]"], "pose0 must be a list of 3 finite numbers, got [1, 2]"),
+    ("comparison", ["grid=1"], "grid must be at least 2, got 1"),
+    ("comparison", ["workers=-1"], "workers must be a non-negative integer, got -1"),
+    ("comparison", ["scheduler=5"], "scheduler must be a string"),
+    ("comparison", ["scheduler=my host"], "scheduler must be a Dask scheduler address"),
+    ("comparison", ["converge_tol=0"], "converge_tol must be a positive number, got 0"),
+    ("comparison", ["original=5"], "original must be a mapping, got 5"),
+    ("comparison", ["seed=[1]"], "seed must be a mapping"),
 ]
 
 # params.yaml edits: (section, a function of the parsed file -> YAML text, expected message)

@@ -96,6 +96,25 @@ def _make(name: str) -> object:
     if name == "ic_vs_mpc":
         e = tr.error[:, 1:]
         return figures.comparison(tr, tr, e, e, u_max=1.0)
+    if name.startswith("roa_"):  # the study's maps: 3 controllers x 2 slices, or 2 x 1 (seed)
+        g = np.linspace(-1, 1, 9)
+        P = np.array([(a, b) for a in g for b in g])
+        outs = ["converged", "infeasible", "violated", "not_converged"] * 20 + ["converged"]
+        slices = ["e1e2"] if name == "roa_seed" else ["e1e2", "e2e3"]
+        ctrls = ["ic", "mpc1"] if name == "roa_seed" else ["ic", "mpc1", "mpc2"]
+        maps = {c: {sl: (P, outs) for sl in slices} for c in ctrls}
+        axes = {"e1e2": ("$e_1$ [m]", "$e_2$ [m]"), "e2e3": ("$e_2$ [m]", "$e_3$ [rad]")}
+        cn = {sl: _sets()["Omega"] for sl in slices}
+        return figures.roa_map(maps, cn, axes, {c: c.upper() for c in ctrls}, title="t")
+    if name.startswith("runs_"):
+        lo, hi = np.array([0.0, -1.5]), np.array([2.0, 1.5])
+        return figures.study_runs(
+            {"ic": tr, "mpc1": tr},
+            {"ic": "IC", "mpc1": "MPC1"},
+            (lo, hi),
+            ("$v$", r"$\omega$"),
+            title="t",
+        )
     raise KeyError(name)
 
 
@@ -300,25 +319,85 @@ def _metrics(cost_ic: float, cost_mpc: float) -> tuple[dict, dict]:
     }
     m = {s: dict(ic) for s in ("nominal_ic", "robust_ic", "improved_ic", "mpc1", "mpc2")}
     cmp_ = {
-        "ic": {"tracking_cost": cost_ic, "region_fraction": 0.3},
-        "mpc": {"tracking_cost": cost_mpc, "region_fraction": 0.8},
+        "original": {"ic": {"tracking_cost": cost_ic}, "mpc": {"tracking_cost": cost_mpc}},
+        "study": _study(),
     }
     return m, cmp_
+
+
+def _loop(conv: float, viol: float, cost: float) -> dict:
+    return {
+        "grid": {
+            "share_converged": conv,
+            "share_infeasible": 1 - conv - viol,
+            "share_violated": viol,
+            "share_not_converged": 0.0,
+            "worst_margin": -0.01 if viol else 0.0,
+        },
+        "single": {"tracking_cost": cost, "settling_time": 3.0},
+    }
+
+
+def _study(ic_viol: float = 0.0, mpc_viol: float = 0.05, eight_mpc2: float = 1.2) -> dict:
+    """A synthetic study: MPC converges from more starts and violates on the line; MPC2 is
+    worse than MPC1 on the figure eight."""
+    out = {}
+    for case in ("line", "circle", "figure_eight", "seed"):
+        e = {
+            "share_in_cn": 0.4,
+            "ic": _loop(0.4, ic_viol, 1.0),
+            "mpc1": _loop(0.6 if case != "seed" else 0.4, mpc_viol if case == "line" else 0.0, 1.0),
+        }
+        if case != "seed":
+            e["mpc2"] = _loop(
+                0.6,
+                mpc_viol if case == "line" else 0.0,
+                eight_mpc2 if case == "figure_eight" else 1.0,
+            )
+            e["mpc2_same_outcomes_as_mpc1"] = case != "figure_eight"
+        out[case] = e
+    return out
+
+
+TIMING = {
+    c: {"ic": {"median_us": 10.0, "p99_us": 50.0}, "mpc1": {"median_us": 40.0, "p99_us": 90.0}}
+    for c in ("line", "circle", "figure_eight", "seed")
+}
 
 
 def test_conclusion_follows_the_numbers():
     m, c = _metrics(2.0, 1.0)
     text = report.conclusion(m, c, ratio_time=3.0)
-    assert "saves computation holds" in text and "(worse)" in text
+    assert "IC never left its constraints while the MPCs did" in text
     assert "lower for the Minkowski variant" in text
     m, c = _metrics(1.0, 2.0)
     text = report.conclusion(m, c, ratio_time=0.5)
-    assert "does not hold" in text and "(better)" in text
-    assert "does not hold" in report.comparison_verdict(c, 0.5)
-    assert "converges from more starts" in report.comparison_verdict(c, 0.5)
+    assert "does not hold" in report.comparison_verdict(c["original"], 0.5)
+    assert "(better)" in report.comparison_verdict(c["original"], 0.5)
+    assert "(worse)" in report.comparison_verdict(_metrics(2.0, 1.0)[1]["original"], 3.0)
     m["nominal_ic"]["input_margin"] = -0.1
     assert "left $X$ or $U$" in report.conclusion(m, c, ratio_time=0.5)
     assert not re.search(r"\d\.\d{5,}", text)  # numbers are formatted, not raw floats
+
+
+def test_study_claims_follow_the_numbers():
+    text = report.study_claims(_study(), TIMING)
+    assert "\\emph{IC is safer.} The claim holds on these numbers" in text
+    assert "violated a constraint from $5\\,\\%$ of the line's starts" in text
+    assert "MPC1 converges from more grid starts than IC on line, circle, figure eight" in text
+    assert "the same share on seed (2-D)" in text
+    assert "IC saves computation.} The claim holds" in text
+    assert "MPC1 is better than MPC2.} On the same references the claim holds" in text
+    assert "On the line and the circle they are the same controller" in text
+    # the other way round, the words change with the numbers
+    text = report.study_claims(_study(ic_viol=0.1, mpc_viol=0.0, eight_mpc2=0.9), TIMING)
+    assert "does not hold: an IC closed loop violated a constraint" in text
+    assert "Neither MPC violated a constraint" in text
+    assert "the claim does not hold" in text and "MPC2 lower" in text
+    slow = {c: {"ic": {"median_us": 50.0}, "mpc1": {"median_us": 40.0}} for c in TIMING}
+    assert "IC saves computation.} The claim does not hold" in report.study_claims(_study(), slow)
+    table = report.study_table(_study(), TIMING)
+    assert table.count(r"\\") == 2 + 3 * 3 + 2 and "seed (2-D) & IC" in table
 
 
 def test_readme_screenshots_exist_and_are_small():

@@ -83,6 +83,10 @@ def test_report_pdf_has_sections_errata_and_comparison(built):
         "Comparison: IC against MPC on the same task",
         "median time per step",
         "tracking cost (same weights)",
+        "A fair study",
+        "IC is safer.",
+        "MPC1 is better than MPC2.",
+        "worst margin",
     ):
         assert title in text, title
     assert "??" not in text  # no unresolved reference
@@ -214,7 +218,7 @@ SMALL = {
     "improved_ic": {"steps": 12},
     "mpc1": {"steps": 12, "horizon": 8},
     "mpc2": {"steps": 12, "horizon": 8},
-    "comparison": {"steps": 12, "grid": 2},
+    "comparison": {"steps": 12, "grid": 2, "N": 3, "directions": 30, "workers": 1},
     "ic_tracking": {"steps": 12, "N": 3, "directions": 30},
 }
 
@@ -232,7 +236,10 @@ def test_notebook_runs_with_small_parameters(section, tmp_path):
     )
     m = json.loads((tmp_path / "results" / section / "metrics.json").read_text())
     if section == "comparison":
-        assert m["grid"] == 2 and "tracking_cost" in m["ic"]
+        assert m["grid"] == 2 and "tracking_cost" in m["original"]["ic"]
+        for case in ("line", "circle", "figure_eight", "seed"):
+            assert m["study"][case]["ic"]["grid"]["starts"] == (4 if case == "seed" else 8)
+            assert m["study"][case]["ic"]["single"]["steps_run"] == 12
     elif section == "ic_tracking":
         for ref in ("line", "circle", "figure_eight"):
             assert m[ref]["steps"] == 12 and m[ref]["c_nonincreasing"] is True

@@ -9,6 +9,7 @@ in ``report/sections/*.tex``."""
 
 from __future__ import annotations
 
+import math
 from collections.abc import Mapping, Sequence
 from pathlib import Path
 from typing import Any
@@ -30,8 +31,10 @@ __all__ = [
     "MIN_FONT_PT",
     "comparison",
     "phase_plane",
+    "roa_map",
     "save",
     "states_and_input",
+    "study_runs",
     "tracking_errors",
     "tracking_plane",
     "variants",
@@ -411,4 +414,110 @@ def comparison(
     a[3].set_ylabel(r"$\omega$ [rad/s]")
     a[3].set_xlabel("time [s]")
     a[3].legend()
+    return fig
+
+
+#: outcome -> (marker, colour, label) of the region-of-attraction maps (icmpc.study.OUTCOMES)
+OUTCOME_STYLE = {
+    "converged": ("o", "C2", "converges"),
+    "infeasible": ("x", "0.45", "infeasible"),
+    "violated": ("^", "C3", "violates a constraint"),
+    "not_converged": ("s", "C1", "does not converge"),
+}
+
+
+def roa_map(
+    maps: Mapping[str, Mapping[str, tuple[np.ndarray, Sequence[str]]]],
+    cn: Mapping[str, Polytope | None],
+    axes: Mapping[str, tuple[str, str]],
+    labels: Mapping[str, str],
+    title: str = "",
+) -> Figure:
+    """Region-of-attraction maps: for each controller (``maps[ctrl][slice] = (starts (K, 2),
+    outcomes)``) and 2-D slice of the starting error, the outcome of the closed loop from
+    each start, with the slice of the IC's C_N drawn on top (``cn[slice]``). One row per
+    controller and one column per slice; with a single slice, one column per controller."""
+    ctrls = list(maps)
+    slices = list(next(iter(maps.values())))
+    one = len(slices) == 1
+    nr, nc = (1, len(ctrls)) if one else (len(ctrls), len(slices))
+    fig, axs = plt.subplots(
+        nr, nc, figsize=(FULL_WIDTH, 2.6 if one else 1.95 * nr + 0.6), squeeze=False
+    )
+    seen: set[str] = set()
+    for i, ctrl in enumerate(ctrls):
+        for j, sl in enumerate(slices):
+            ax = axs[0, i] if one else axs[i, j]
+            P, outcomes = maps[ctrl][sl]
+            k = max(math.isqrt(len(outcomes)), 2)
+            size = float(np.clip(2400.0 / (k * k), 3.0, 40.0))
+            for o, (mk, col, lab) in OUTCOME_STYLE.items():
+                sel = np.array([x == o for x in outcomes], dtype=bool)
+                if sel.any():
+                    ax.scatter(
+                        P[sel, 0],
+                        P[sel, 1],
+                        marker=mk,
+                        s=size,
+                        color=col,
+                        lw=0.8,
+                        label=lab if o not in seen else None,
+                        zorder=2,
+                    )
+                    seen.add(o)
+            S = cn.get(sl)
+            if S is not None:
+                V = _closed(S.vertices)
+                ax.plot(
+                    V[:, 0],
+                    V[:, 1],
+                    color="k",
+                    lw=1.0,
+                    zorder=3,
+                    label="IC's $C_N$" if "cn" not in seen else None,
+                )
+                seen.add("cn")
+            ax.set_xlabel(axes[sl][0])
+            ax.set_ylabel(axes[sl][1])
+            ax.set_title(labels[ctrl] + ("" if one else f" ({sl[:2]}-{sl[2:]})"), fontsize=8.5)
+    handles, labs = [], []
+    for ax in axs.ravel():
+        h, lab = ax.get_legend_handles_labels()
+        handles += h
+        labs += lab
+    fig.legend(handles, labs, loc="outside lower center", ncol=len(labs))
+    if title:
+        fig.suptitle(title, fontsize=9)
+    return fig
+
+
+def study_runs(
+    runs: Mapping[str, Trajectory],
+    labels: Mapping[str, str],
+    input_bounds: tuple[np.ndarray, np.ndarray],
+    input_names: Sequence[str],
+    title: str = "",
+) -> Figure:
+    """The study's closed loops from one common start: the full error norm (log scale) and
+    each applied input with its bounds, one line per controller."""
+    m = len(input_names)
+    fig, axs = plt.subplots(1, 1 + m, figsize=(FULL_WIDTH, 2.3))
+    styles = ("-", (0, (4, 1.5)), (0, (1, 1)))
+    for k, (ctrl, tr) in enumerate(runs.items()):
+        ls = styles[k % len(styles)]
+        col = ("C0", "C3", "C4")[k % 3]
+        e = np.maximum(np.linalg.norm(tr.error, axis=1), 1e-16)
+        axs[0].semilogy(tr.t, e, color=col, ls=ls, label=labels[ctrl])
+        for i in range(m):
+            axs[1 + i].step(tr.t[:-1], tr.u[:, -m + i], where="post", color=col, ls=ls)
+    axs[0].set_ylabel(r"$\|e\|$")
+    axs[0].set_xlabel("time [s]")
+    axs[0].legend(loc="upper right")
+    lo, hi = input_bounds
+    for i in range(m):
+        _bounds(axs[1 + i], float(lo[i]), float(hi[i]), "bounds" if i == 0 else None)
+        axs[1 + i].set_ylabel(input_names[i])
+        axs[1 + i].set_xlabel("time [s]")
+    if title:
+        fig.suptitle(title, fontsize=9)
     return fig

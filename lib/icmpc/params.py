@@ -422,20 +422,6 @@ class MPC2(_MPC):
     )
 
 
-class Comparison(Shared):
-    """IC against MPC on the same task (a straight line, the nonlinear unicycle)."""
-
-    v: float = pos_float(1.0, "the reference's speed [m/s]")
-    N: int = pos_int(10, "IC: C_N's number of steps")
-    horizon: int = pos_int(20, "MPC: prediction horizon [steps]")
-    steps: int = pos_int(150, "closed-loop steps")
-    grid: int = pos_int(11, "grid points per axis of the region-of-attraction estimate")
-    pose0: Vec3 = vec_field(3, [0.0, -4.5, 2.5], "start pose [x, y, theta]")
-    q_lateral: float = pos_float(1.0, "weight on the lateral error")
-    q_heading: float = pos_float(1.0, "weight on the heading error")
-    r_omega: float = pos_float(1.0, "weight on the turn rate")
-
-
 class TrackingReference(_Section):
     """One reference of the tracking IC and its design box."""
 
@@ -467,18 +453,14 @@ class TrackingEight(TrackingReference):
     period: float = pos_float(40.0, "period [s]")
 
 
-class ICTracking(Shared):
-    """The tracking IC: robust IC on the robot-frame error with both inputs (issue 7)."""
+class _TrackingDesign(Shared):
+    """What the tracking IC and the comparison share: the design of each reference."""
 
     N: int = pos_int(20, "steps of the inner-approximated robust C_N")
-    steps: int = pos_int(300, "closed-loop steps per reference")
     directions: int = pos_int(150, "support directions per step of the inner C_k (>= 6)")
     Q: Vec3 = vec_field(3, [1.0, 1.0, 0.5], "LQR state weights (diagonal) on e1, e2, e3")
     R: Vec2 = vec_field(2, [0.1, 0.1], "LQR input weights (diagonal) on u1, u2")
     v_bounds: Vec2 = vec_field(2, [0.0, 2.0], "the robot's speed bounds [m/s]")
-    start_gauge: float = pos_float(
-        0.9, "start error: this fraction of the vertex of C_N farthest out of Omega (<= 1)"
-    )
     line: TrackingLine = _field(TrackingLine(), "the straight line", "a mapping")
     circle: TrackingCircle = _field(TrackingCircle(), "the circle", "a mapping")
     figure_eight: TrackingEight = _field(
@@ -486,9 +468,7 @@ class ICTracking(Shared):
     )
 
     @model_validator(mode="after")
-    def _checks(self) -> Self:
-        if self.start_gauge > 1:
-            raise ValueError(f"start_gauge must be in (0, 1], got {self.start_gauge}")
+    def _design_checks(self) -> Self:
         if min(self.Q) < 0 or min(self.R) <= 0:
             raise ValueError(
                 f"Q must be >= 0 and R > 0 (diagonals), got Q = {list(self.Q)}, R = {list(self.R)}"
@@ -498,6 +478,68 @@ class ICTracking(Shared):
         if not self.v_bounds[0] < self.v_bounds[1]:
             raise ValueError(
                 f"v_bounds must be [v_min, v_max] with v_min < v_max, got {list(self.v_bounds)}"
+            )
+        return self
+
+
+class ICTracking(_TrackingDesign):
+    """The tracking IC: robust IC on the robot-frame error with both inputs (issue 7)."""
+
+    steps: int = pos_int(300, "closed-loop steps per reference")
+    start_gauge: float = pos_float(
+        0.9, "start error: this fraction of the vertex of C_N farthest out of Omega (<= 1)"
+    )
+
+    @model_validator(mode="after")
+    def _checks(self) -> Self:
+        if self.start_gauge > 1:
+            raise ValueError(f"start_gauge must be in (0, 1], got {self.start_gauge}")
+        return self
+
+
+class SeedTask(_Section):
+    """The seed's own 2-D problem in the study: the straight-line error at a fixed speed."""
+
+    v: float = pos_float(1.0, "the fixed speed [m/s]")
+    Q: Vec2 = vec_field(2, [1.0, 1.0], "state weights (diagonal) on lateral and heading error")
+    R: float = pos_float(1.0, "input weight on the turn rate")
+
+
+class OriginalSetup(_Section):
+    """The original report's comparison, kept as a row: improved IC (fixed speed, C_N with
+    N steps) against MPC1 (free speed, its own horizon, no terminal ingredients)."""
+
+    N: int = pos_int(10, "IC: C_N's number of steps")
+    horizon: int = pos_int(20, "MPC1: prediction horizon [steps]")
+    pose0: Vec3 = vec_field(3, [0.0, -4.5, 2.5], "start pose [x, y, theta]")
+    q_lateral: float = pos_float(1.0, "weight on the lateral error")
+    q_heading: float = pos_float(1.0, "weight on the heading error")
+    r_omega: float = pos_float(1.0, "weight on the turn rate")
+
+
+class Comparison(_TrackingDesign):
+    """The fair IC-versus-MPC study (issue 8): IC, MPC1 and MPC2 on the same model, sets,
+    weights, N and starts, on every reference and on the seed's 2-D problem, plus the
+    original report's own set-up."""
+
+    steps: int = pos_int(150, "closed-loop steps per start")
+    grid: int = pos_int(9, "grid points per axis of each region-of-attraction slice (>= 2)")
+    converge_tol: float = pos_float(0.01, "a loop converges when its final |e| is at most this")
+    seed: SeedTask = _field(SeedTask(), "the seed's 2-D problem", "a mapping")
+    original: OriginalSetup = _field(OriginalSetup(), "the original's set-up", "a mapping")
+    scheduler: str = _field(
+        "", 'a Dask scheduler address (tcp://host:8786); "" starts a local cluster', "a string"
+    )
+    workers: int = nonneg_int(0, "workers of the local cluster (0: one per core)")
+
+    @model_validator(mode="after")
+    def _checks(self) -> Self:
+        if self.grid < 2:
+            raise ValueError(f"grid must be at least 2, got {self.grid}")
+        if self.scheduler and not re.fullmatch(r"[a-z]+://\S+|[\w.\-]+:\d+", self.scheduler):
+            raise ValueError(
+                f'scheduler must be a Dask scheduler address such as tcp://host:8786 (or "" '
+                f"for a local cluster), got {self.scheduler!r}"
             )
         return self
 

@@ -280,21 +280,249 @@ def _ratio_word(r: float, more: str, less: str) -> str:
     return more if r > 1 else less
 
 
-def comparison_verdict(cmp_: dict[str, Any], ratio_time: float) -> str:
-    """The comparison's verdict on the original's claim, worded from the numbers."""
-    cr = float(cmp_["ic"]["tracking_cost"]) / float(cmp_["mpc"]["tracking_cost"])
-    fi, fm = float(cmp_["ic"]["region_fraction"]), float(cmp_["mpc"]["region_fraction"])
-    starts = "more" if fm > fi else ("fewer" if fm < fi else "as many")
+def comparison_verdict(orig: dict[str, Any], ratio_time: float) -> str:
+    """The verdict on the original's own set-up (``metrics["original"]``), worded from the
+    numbers."""
+    cr = float(orig["ic"]["tracking_cost"]) / float(orig["mpc"]["tracking_cost"])
     return (
         "The claim "
         + _ratio_word(ratio_time, "holds", "does not hold")
-        + " for the time per step in this implementation. The IC tracking cost is "
-        + rf"${fmt(cr)}$ times the MPC's ("
+        + " for the time per step in this implementation. In this set-up the IC tracking cost "
+        + rf"is ${fmt(cr)}$ times the MPC's ("
         + _ratio_word(cr, "worse", "better")
-        + rf"), and MPC, which may also change the speed, converges from {starts} starts "
-        + rf"(${fmt(100 * fm)}\,\%$ against ${fmt(100 * fi)}\,\%$ of the grid)."
-        + "\n"
+        + "), but the two do not solve the same problem: the MPC also steers the speed, and "
+        "IC's $C_N$ and the MPC's horizon differ. The fair study below removes these "
+        "differences.\n"
     )
+
+
+STUDY_CASES = {
+    "line": "line",
+    "circle": "circle",
+    "figure_eight": "figure eight",
+    "seed": "seed (2-D)",
+}
+STUDY_CTRLS = {"ic": "IC", "mpc1": "MPC1", "mpc2": "MPC2"}
+
+
+def _pct(x: float) -> str:
+    return rf"{fmt(100 * float(x))}\,\%"
+
+
+def study_table(study: dict[str, Any], timing: dict[str, Any]) -> str:
+    """The fair study, one row per task and controller: the shares of the grid of starts by
+    outcome, the metrics of the closed loop from the common start, the worst margin over the
+    grid and the compute time per step (median and p99 over the grid's steps)."""
+    rows = []
+    for case, cname in STUDY_CASES.items():
+        e = study[case]
+        first = True
+        for key, kname in STUDY_CTRLS.items():
+            if key not in e:
+                continue
+            g, s1 = e[key]["grid"], e[key]["single"]
+            t = timing.get(case, {}).get(key, {})
+            wm = g["worst_margin"]
+            cells = [
+                cname if first else "",
+                kname if case != "seed" or key == "ic" else "MPC",
+                f"${_pct(g['share_converged'])}$",
+                f"${_pct(g['share_infeasible'])}$",
+                f"${_pct(g['share_violated'])}$",
+                f"${fmt(float(s1['tracking_cost']))}$" if s1["tracking_cost"] is not None else "--",
+                f"${fmt(float(s1['settling_time']))}$" if s1["settling_time"] is not None else "--",
+                f"${fmt_margin(float(wm))}$" if wm is not None else "--",
+                f"${fmt(float(t['median_us']))}$" if t.get("median_us") is not None else "--",
+                f"${fmt(float(t['p99_us']))}$" if t.get("p99_us") is not None else "--",
+            ]
+            rows.append(" & ".join(cells) + r" \\")
+            first = False
+        rows.append(r"\midrule")
+    rows = rows[:-1]
+    return "\n".join(
+        [
+            r"\begin{tabular}{llrrrrrrrr}",
+            r"\toprule",
+            r" & & \multicolumn{3}{c}{grid of starts} & \multicolumn{2}{c}{common start} & "
+            r"grid & \multicolumn{2}{c}{time per step [\textmu s]} \\",
+            r"\cmidrule(lr){3-5}\cmidrule(lr){6-7}\cmidrule(lr){9-10}",
+            r"task & ctrl. & conv. & infeas. & viol. & cost & settl.\ [s] & worst margin & "
+            r"median & p99 \\",
+            r"\midrule",
+            *rows,
+            r"\bottomrule",
+            r"\end{tabular}",
+        ]
+    )
+
+
+def _rel(a: float, b: float) -> float:
+    return abs(a - b) / max(abs(a), abs(b), 1e-300)
+
+
+def study_claims(study: dict[str, Any], timing: dict[str, Any]) -> str:
+    """Which of the original's claims hold on the fair study's numbers, worded from them (no
+    number in it is typed)."""
+    refs = [c for c in ("line", "circle", "figure_eight") if c in study]
+    cases = [c for c in STUDY_CASES if c in study]
+    out = []
+    # safety: IC never violates, and converges from every start of its C_N on the grid
+    ic_viol = max(float(study[c]["ic"]["grid"]["share_violated"]) for c in cases)
+    ic_guar = all(
+        abs(float(study[c]["ic"]["grid"]["share_converged"]) - float(study[c]["share_in_cn"]))
+        < 1e-9
+        for c in refs
+    )
+    mpc_viol = {
+        c: max(
+            float(study[c][k]["grid"]["share_violated"]) for k in ("mpc1", "mpc2") if k in study[c]
+        )
+        for c in cases
+    }
+    bad = [c for c in cases if mpc_viol[c] > 0]
+    if ic_viol == 0 and bad:
+        verdict = "holds on these numbers"
+    elif ic_viol == 0:
+        verdict = "holds only in the weak sense that no closed loop of either violated a constraint"
+    else:
+        verdict = "does not hold: an IC closed loop violated a constraint"
+    out.append(
+        "\\emph{IC is safer.} The claim "
+        + verdict
+        + ". "
+        + (
+            "No IC closed loop left $X$ or the input bounds, on any task"
+            if ic_viol == 0
+            else rf"IC violated a constraint from up to ${_pct(ic_viol)}$ of the starts"
+        )
+        + (
+            ", and on every reference IC converged from exactly the grid starts inside its "
+            "$C_N$ (its guarantee, on the nonlinear unicycle)"
+            if ic_guar
+            else ", but on some reference IC did not converge from every grid start in its $C_N$"
+        )
+        + ". "
+        + (
+            "The MPCs, whose prediction is the nominal linearization, violated a constraint "
+            "from "
+            + ", ".join(rf"${_pct(mpc_viol[c])}$ of the {STUDY_CASES[c]}'s starts" for c in bad)
+            + "."
+            if bad
+            else "Neither MPC violated a constraint from any start."
+        )
+    )
+    # region of attraction: converged shares
+    more = [
+        c
+        for c in cases
+        if float(study[c]["mpc1"]["grid"]["share_converged"])
+        > float(study[c]["ic"]["grid"]["share_converged"])
+    ]
+    same = [
+        c
+        for c in cases
+        if float(study[c]["mpc1"]["grid"]["share_converged"])
+        == float(study[c]["ic"]["grid"]["share_converged"])
+    ]
+    out.append(
+        "\\emph{Region of attraction.} MPC1 converges from more grid starts than IC on "
+        + (", ".join(STUDY_CASES[c] for c in more) if more else "no task")
+        + (
+            " ("
+            + ", ".join(
+                rf"${_pct(study[c]['mpc1']['grid']['share_converged'])}$ against "
+                rf"${_pct(study[c]['ic']['grid']['share_converged'])}$"
+                for c in more
+            )
+            + ")"
+            if more
+            else ""
+        )
+        + ("; the same share on " + ", ".join(STUDY_CASES[c] for c in same) if same else "")
+        + ". Its feasible set is the nominal $C_N$ of one member of the model family, larger "
+        "than the IC's robust, inner-approximated $C_N$, which every MPC also accepts."
+    )
+    # computation: medians per step measured in the same sweep
+    ratios = {}
+    for c in cases:
+        t = timing.get(c, {})
+        ti, tm = t.get("ic", {}).get("median_us"), t.get("mpc1", {}).get("median_us")
+        if ti and tm:
+            ratios[c] = float(tm) / float(ti)
+    if ratios:
+        lo, hi = min(ratios.values()), max(ratios.values())
+        out.append(
+            "\\emph{IC saves computation.} The claim "
+            + ("holds" if lo > 1 else ("does not hold" if hi < 1 else "holds on some tasks only"))
+            + rf": the median MPC1 step takes ${fmt(lo)}$ to ${fmt(hi)}$ times as long as the IC "
+            "step (medians over every step of the grid's closed loops, measured in the same "
+            "sweep; the table gives the 99th percentiles too)."
+        )
+    # cost from the common start
+    words = []
+    for c in cases:
+        a = float(study[c]["ic"]["single"]["tracking_cost"])
+        b = float(study[c]["mpc1"]["single"]["tracking_cost"])
+        w = "practically equal" if _rel(a, b) < 0.01 else ("higher" if a > b else "lower")
+        words.append(rf"{w} on the {STUDY_CASES[c]} (${fmt(a / b)}$ times)")
+    out.append(
+        "\\emph{Tracking cost.} From the common start, the IC's cost relative to MPC1's is "
+        + "; ".join(words)
+        + "."
+    )
+    # MPC1 against MPC2 on the same reference
+    eq = [c for c in refs if study[c].get("mpc2_same_outcomes_as_mpc1")]
+    tv = [
+        c
+        for c in refs
+        if _rel(
+            float(study[c]["mpc1"]["single"]["tracking_cost"]),
+            float(study[c]["mpc2"]["single"]["tracking_cost"]),
+        )
+        > 1e-9
+    ]
+    parts = []
+    for c in tv:
+        a = float(study[c]["mpc1"]["single"]["tracking_cost"])
+        b = float(study[c]["mpc2"]["single"]["tracking_cost"])
+        parts.append(
+            rf"on the {STUDY_CASES[c]} MPC1's cost is ${fmt(a)}$ against MPC2's ${fmt(b)}$ ("
+            + (
+                "practically the same"
+                if _rel(a, b) < 0.01
+                else ("MPC1 lower" if a < b else "MPC2 lower")
+            )
+            + ")"
+        )
+    better1 = [
+        c
+        for c in tv
+        if float(study[c]["mpc1"]["single"]["tracking_cost"])
+        < float(study[c]["mpc2"]["single"]["tracking_cost"]) * (1 - 0.01)
+    ]
+    out.append(
+        "\\emph{MPC1 is better than MPC2.} "
+        + (
+            "On the same references the claim "
+            + ("holds" if tv and len(better1) == len(tv) else "does not hold")
+            + ": "
+            + "; ".join(parts)
+            + ". "
+            if tv
+            else "The two never differ here. "
+        )
+        + (
+            "On the "
+            + " and the ".join(STUDY_CASES[c] for c in refs if c not in tv)
+            + " they are the same controller (a constant reference: the same model at every "
+            "step), and the maps agree start by start"
+            + ("" if all(c in eq for c in refs) else " except on some task")
+            + "."
+            if any(c not in tv for c in refs)
+            else ""
+        )
+    )
+    return "\n\n".join(out) + "\n"
 
 
 def conclusion(m: dict[str, dict[str, Any]], cmp_: dict[str, Any], ratio_time: float) -> str:
@@ -354,16 +582,31 @@ def conclusion(m: dict[str, dict[str, Any]], cmp_: dict[str, Any], ratio_time: f
         if m1["input_margin"] >= -MARGIN_TOL and m2["input_margin"] >= -MARGIN_TOL
         else r"An MPC run left its input bounds."
     )
-    cr = float(cmp_["ic"]["tracking_cost"]) / float(cmp_["mpc"]["tracking_cost"])
-    fi, fm = float(cmp_["ic"]["region_fraction"]), float(cmp_["mpc"]["region_fraction"])
+    st = cmp_["study"]
+    cases = [c for c in STUDY_CASES if c in st]
+    ic_viol = max(float(st[c]["ic"]["grid"]["share_violated"]) for c in cases)
+    mpc_viol = max(
+        float(st[c][k]["grid"]["share_violated"])
+        for c in cases
+        for k in ("mpc1", "mpc2")
+        if k in st[c]
+    )
+    more = sum(
+        float(st[c]["mpc1"]["grid"]["share_converged"])
+        > float(st[c]["ic"]["grid"]["share_converged"])
+        for c in cases
+    )
     out.append(
-        rf"On the common task the MPC step takes ${fmt(ratio_time)}$ times as long as the "
-        rf"improved IC step, so the original's claim that IC saves computation "
-        + _ratio_word(ratio_time, "holds", "does not hold")
-        + rf"; the IC's tracking cost is ${fmt(cr)}$ times the MPC's ("
-        + _ratio_word(cr, "worse", "better")
-        + rf"), and the MPC converges from ${fmt(100 * fm)}\,\%$ of the grid of starts against "
-        rf"${fmt(100 * fi)}\,\%$ for IC, whose guarantee in exchange covers every state of its $C_N$."
+        "In the fair study (the same model, sets, weights, $N$ and starts), "
+        + ("IC never left its constraints" if ic_viol == 0 else "IC left its constraints")
+        + (
+            rf" while the MPCs did from up to ${fmt(100 * mpc_viol)}\,\%$ of a task's starts"
+            if mpc_viol > 0
+            else " and neither did the MPCs"
+        )
+        + rf"; MPC1 converged from more starts than IC on ${more}$ of ${len(cases)}$ tasks, "
+        + "and the step of the original's comparison takes "
+        + rf"${fmt(ratio_time)}$ times as long for MPC1 as for the improved IC."
     )
     return "\n".join(out) + "\n"
 
@@ -432,13 +675,14 @@ def write_generated(root: str | Path = ".") -> list[Path]:
     macros.append(
         rf"\newcommand{{\BenchMachine}}{{{machine.replace('_', chr(92) + '_') if machine_file.is_file() else machine}}}"
     )
-    # the comparison: same task, plus the per-step compute times of the benchmark
+    # the comparison: the original's set-up, plus the per-step compute times of the benchmark
     cmp_ = _read(base / "results" / "comparison" / "metrics.json")
+    orig = cmp_["original"]
     bench = {
         (r["case"], r["method"]): r for r in _read(base / "benchmarks" / "results" / "control.json")
     }
     for who in ("ic", "mpc"):
-        for k, v in cmp_[who].items():
+        for k, v in orig[who].items():
             macros.append(
                 rf"\newcommand{{\{_macro_name('cmp', who, k)}}}{{\ensuremath{{{fmt(v)}}}}}"
             )
@@ -458,9 +702,19 @@ def write_generated(root: str | Path = ".") -> list[Path]:
     p.write_text(conclusion(metrics, cmp_, ratio))
     files.append(p)
     p = gen / "comparison_verdict.tex"
-    p.write_text(comparison_verdict(cmp_, ratio))
+    p.write_text(comparison_verdict(orig, ratio))
     files.append(p)
-    cost_ratio = float(cmp_["ic"]["tracking_cost"]) / float(cmp_["mpc"]["tracking_cost"])
+    # the fair study: its table and claims (times from the same run: timing.json)
+    timing = _read(base / "results" / "comparison" / "timing.json")
+    p = gen / "study_table.tex"
+    p.write_text(study_table(cmp_["study"], timing) + "\n")
+    files.append(p)
+    p = gen / "study_claims.tex"
+    p.write_text(study_claims(cmp_["study"], timing))
+    files.append(p)
+    macros.append(rf"\newcommand{{\StudyN}}{{{cmp_['N']}}}")
+    macros.append(rf"\newcommand{{\StudyGrid}}{{{cmp_['grid']}}}")
+    cost_ratio = float(orig["ic"]["tracking_cost"]) / float(orig["mpc"]["tracking_cost"])
     macros.append(rf"\newcommand{{\CostRatioIcMpc}}{{{fmt(cost_ratio)}}}")
     table = "\n".join(
         [
@@ -468,11 +722,9 @@ def write_generated(root: str | Path = ".") -> list[Path]:
             r"\toprule",
             r" & improved IC ($N=10$) & MPC1 ($N=20$) \\",
             r"\midrule",
-            rf"tracking cost (same weights) & ${fmt(cmp_['ic']['tracking_cost'])}$ & ${fmt(cmp_['mpc']['tracking_cost'])}$ \\",
-            rf"final error & ${fmt(cmp_['ic']['final_error'])}$ & ${fmt(cmp_['mpc']['final_error'])}$ \\",
-            rf"max.\ $|\omega|$ & ${fmt(cmp_['ic']['max_abs_omega'])}$ & ${fmt(cmp_['mpc']['max_abs_omega'])}$ \\",
-            rf"starts that converge (grid of ${cmp_['grid']}^2$) & ${fmt(100 * cmp_['ic']['region_fraction'])}\,\%$ & ${fmt(100 * cmp_['mpc']['region_fraction'])}\,\%$ \\",
-            rf"area of $C_N$ (same box) & ${fmt(cmp_['ic']['area_cn'])}$ & -- \\",
+            rf"tracking cost (same weights) & ${fmt(orig['ic']['tracking_cost'])}$ & ${fmt(orig['mpc']['tracking_cost'])}$ \\",
+            rf"final error & ${fmt(orig['ic']['final_error'])}$ & ${fmt(orig['mpc']['final_error'])}$ \\",
+            rf"max.\ $|\omega|$ & ${fmt(orig['ic']['max_abs_omega'])}$ & ${fmt(orig['mpc']['max_abs_omega'])}$ \\",
             rf"median time per step [\textmu s] & ${fmt(float(times['IcImproved']['median_us']))}$ & ${fmt(float(times['MpcOne']['median_us']))}$ \\",
             r"\bottomrule",
             r"\end{tabular}",

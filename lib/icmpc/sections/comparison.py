@@ -1,11 +1,19 @@
-"""IC against MPC on the same task: tracking a straight line with the nonlinear unicycle from
-the same start, with the same weights on lateral error, heading error and turn rate.
+"""IC against MPC: the fair study (issue 8) and the original report's own set-up.
 
-Reported (deterministic): the tracking cost of each, the final errors, and the size of the
-region of starts from which each closed loop converges without leaving X or U, estimated on
-a grid of starting errors (for IC it is C_N, which the grid estimate must match). The
-compute time per step is measured by ``benchmarks/bench_control.py`` (its committed JSON),
-not here: timings are not reproducible byte for byte.
+The study (:mod:`icmpc.study`): on the line, the circle and the figure eight, the tracking IC,
+MPC1 and MPC2 on the same robot-frame error model, the same state box X, the same input box
+U (v and omega inside their bounds), the same terminal set (the IC's Omega), the same
+weights, the same N for C_N and the MPC horizon, and the same starts; on the seed's 2-D
+problem (the straight-line error at a fixed speed), IC and the MPC on its (A, B), X, U,
+Omega and N. Every closed loop runs on the nonlinear unicycle from a fresh controller; the
+grids of starts (2-D slices of the starting error) run on ``dask.distributed``
+(:func:`icmpc.sweep.run_sweep`: a local cluster, or ``scheduler``), with the same results
+for any number of workers. Per-step compute times are measured in the same run and written
+to ``timing.json`` (not byte-identical, unlike the other results).
+
+The original set-up (the report's Section 3, kept as a row): improved IC with C_N of
+``original.N`` steps at a fixed speed against MPC1 with its own horizon, free speed and no
+terminal ingredients, from one start pose.
 """
 
 from __future__ import annotations
@@ -16,18 +24,55 @@ from typing import Any
 import numpy as np
 
 from .. import figures
-from ..control import MPC, ImprovedInterpolationControl, design_ic
-from ..errors import InfeasibleError
-from ..models import line_error, seed_constraints, straight_line_error_model
+from ..control import MPC, ImprovedInterpolationControl, design_ic, design_tracking_ic
+from ..errors import IcmpcError
+from ..models import (
+    line_error,
+    reference_range,
+    seed_constraints,
+    straight_line_error_model,
+    tracking_model,
+)
 from ..params import checked
 from ..polytope import Polytope
 from ..record import record_comparison
 from ..references import StraightLine
 from ..simulate import Trajectory, simulate_tracking
-from .common import SectionResult, pad_last, section_paths, write_json, write_trajectory_csv
+from ..study import (
+    CONTROLLERS,
+    OUTCOMES,
+    SLICES,
+    Case,
+    LoopTask,
+    evaluate,
+    grid_starts,
+    slice_polytope,
+    summarize,
+    time_stats,
+)
+from ..sweep import run_sweep
+from .common import (
+    ParameterError,
+    SectionResult,
+    pad_last,
+    section_paths,
+    write_json,
+    write_trajectory_csv,
+)
+from .ic_tracking import REFERENCES, TITLES, _reference
 
 NAME = "comparison"
 NOTEBOOK = "notebooks/06_comparison.ipynb"
+CASES = (*REFERENCES, "seed")
+LABELS = {"ic": "IC", "mpc1": "MPC1 (frozen)", "mpc2": "MPC2 (time-varying)"}
+CASE_TITLES = {**TITLES, "seed": "the seed's 2-D problem (straight line, fixed speed)"}
+SLICE_AXES = {
+    "e1e2": ("$e_1$ along-track [m]", "$e_2$ lateral [m]"),
+    "e2e3": ("$e_2$ lateral [m]", "$e_3$ heading [rad]"),
+}
+SEED_AXES = {"e1e2": ("$e_1 = y$ [m]", r"$e_2 = \theta$ [rad]")}
+#: the seed's heading error is an angle: grid starts beyond this wrap around
+SEED_HEADING_MAX = 3.0
 
 
 def validate(p: dict[str, Any]) -> dict[str, Any]:
@@ -35,112 +80,289 @@ def validate(p: dict[str, Any]) -> dict[str, Any]:
     return checked(NAME, p)
 
 
-def _line_cost(traj: Trajectory, q: dict[str, Any]) -> tuple[float, np.ndarray]:
-    e = np.array([line_error(s, (0.0, 0.0), 0.0) for s in traj.state])
-    cost = float(
-        np.sum(
-            q["q_lateral"] * e[:-1, 0] ** 2
-            + q["q_heading"] * e[:-1, 1] ** 2
-            + q["r_omega"] * traj.u[:, 1] ** 2
+def cases(q: dict[str, Any]) -> list[Case]:
+    """The study's tasks from checked parameters: the three references and the seed."""
+    Q, R = np.diag(q["Q"]), np.diag(q["R"])
+    out = []
+    for name in REFERENCES:
+        r = q[name]
+        ref = _reference(name, r)
+        rr = reference_range(ref)
+        d_ = float(r["omega_delta"])
+        try:
+            model = tracking_model(
+                rr,
+                dt=q["dt"],
+                e_max=np.asarray(r["e_max"], dtype=float),
+                v_bounds=(float(q["v_bounds"][0]), float(q["v_bounds"][1])),
+                omega_bounds=(rr.omega_min - d_, rr.omega_max + d_),
+            )
+            design = design_tracking_ic(model, q["N"], q["Q"], q["R"], q["directions"])
+        except IcmpcError as e:
+            raise ParameterError(
+                f"{name}: no tracking IC design for these parameters: {e}"
+            ) from None
+        out.append(
+            Case(
+                name,
+                ref,
+                design,
+                Q,
+                R,
+                q["N"],
+                q["dt"],
+                q["steps"],
+                q["converge_tol"],
+                model=model,
+                input_bounds=(
+                    np.array([model.v_bounds[0], model.omega_bounds[0]]),
+                    np.array([model.v_bounds[1], model.omega_bounds[1]]),
+                ),
+            )
+        )
+    s = q["seed"]
+    A, B = straight_line_error_model(s["v"], q["dt"])
+    X, U = seed_constraints(q["x_max"], q["u_max"])
+    Qs, Rs = np.diag(s["Q"]), np.array([[s["R"]]])
+    design = design_ic(A, B, X, U, N=q["N"], Q=Qs, R=Rs)
+    h = min(q["x_max"], SEED_HEADING_MAX)
+    out.append(
+        Case(
+            "seed",
+            StraightLine(speed=s["v"]),
+            design,
+            Qs,
+            Rs,
+            q["N"],
+            q["dt"],
+            q["steps"],
+            q["converge_tol"],
+            speed=s["v"],
+            input_bounds=(np.array([-q["u_max"]]), np.array([q["u_max"]])),
+            grid_box=(np.array([-q["x_max"], -h]), np.array([q["x_max"], h])),
         )
     )
-    return cost, e
+    return out
+
+
+def nominal_start(case: Case) -> np.ndarray:
+    """The common start of the single runs, inside every controller's feasible set: the vertex
+    of the IC's C_N farthest out of Omega (Omega's gauge g > 1 there) times 0.9 (as in the
+    tracking-IC section), or times (1 + g) / (2 g) where 0.9 of it would lie in Omega, so
+    that the start is always outside Omega (c > 0)."""
+    d = case.design
+    V = d.C_N.vertices
+    Fo, go, _ = d.Omega._normalized
+    gauges = np.max(V @ (Fo / go[:, None]).T, axis=1)
+    k = int(np.argmax(gauges))
+    g = float(gauges[k])
+    scale = 0.9 if 0.9 * g > 1.0 else (1.0 + g) / (2.0 * g)
+    return np.asarray(scale * V[k])
+
+
+def sweep_rows(cs: list[Case], grid: int) -> tuple[np.ndarray, list[tuple[str, str, str, int]]]:
+    """One row (case index, controller index, e1, e2, e3) per closed loop of the maps, and
+    what each row is: (case, controller, slice, start index)."""
+    rows, what = [], []
+    for ci, c in enumerate(cs):
+        for sl, E in grid_starts(c, grid).items():
+            for key in c.controllers:
+                for k, e in enumerate(E):
+                    row = np.zeros(5)
+                    row[0], row[1] = ci, CONTROLLERS.index(key)
+                    row[2 : 2 + e.shape[0]] = e
+                    rows.append(row)
+                    what.append((c.name, key, sl, k))
+    return np.array(rows), what
+
+
+def _original(
+    q: dict[str, Any],
+) -> tuple[dict[str, Any], dict[str, Trajectory], Any, dict[str, np.ndarray]]:
+    """The original report's comparison (kept as a row): improved IC with N steps at a fixed
+    speed against MPC1 with its horizon and free speed, from one start pose."""
+    o = q["original"]
+    v = q["seed"]["v"]
+    A, B = straight_line_error_model(v, q["dt"])
+    X, U = seed_constraints(q["x_max"], q["u_max"])
+    d = design_ic(
+        A, B, X, U, N=o["N"], Q=np.diag([o["q_lateral"], o["q_heading"]]), R=[[o["r_omega"]]]
+    )
+    ic = ImprovedInterpolationControl.from_design(d)
+    mpc = MPC(
+        q["dt"],
+        np.diag([o["q_lateral"], o["q_lateral"], o["q_heading"]]),
+        np.diag([o["r_omega"], o["r_omega"]]),
+        N=o["horizon"],
+        prediction="frozen",
+        u_min=[0.0, -q["u_max"]],
+        u_max=[2 * v, q["u_max"]],
+    )
+    ref = StraightLine(speed=v)
+    runs = {
+        "ic": simulate_tracking(ic, ref, o["pose0"], q["steps"], q["dt"]),
+        "mpc": simulate_tracking(mpc, ref, o["pose0"], q["steps"], q["dt"]),
+    }
+    metrics: dict[str, Any] = {"pose0": np.asarray(o["pose0"]).tolist()}
+    errs = {}
+    for key, tr in runs.items():
+        e = np.array([line_error(s, (0.0, 0.0), 0.0) for s in tr.state])
+        errs[key] = e
+        metrics[key] = {
+            "tracking_cost": float(
+                np.sum(
+                    o["q_lateral"] * e[:-1, 0] ** 2
+                    + o["q_heading"] * e[:-1, 1] ** 2
+                    + o["r_omega"] * tr.u[:, 1] ** 2
+                )
+            ),
+            "final_error": float(np.linalg.norm(e[-1])),
+            "max_abs_omega": float(np.max(np.abs(tr.u[:, 1]))),
+        }
+    return metrics, runs, d, errs
 
 
 def run(params: dict[str, Any], out_dir: str | Path = ".") -> SectionResult:
     q = validate(params)
-    A, B = straight_line_error_model(q["v"], q["dt"])
-    X, U = seed_constraints(q["x_max"], q["u_max"])
-    d = design_ic(
-        A, B, X, U, N=q["N"], Q=np.diag([q["q_lateral"], q["q_heading"]]), R=[[q["r_omega"]]]
+    cs = cases(q)
+    by_name = {c.name: c for c in cs}
+    # the maps: every (case, controller, start) on the cluster, results in row order
+    rows, what = sweep_rows(cs, q["grid"])
+    results = run_sweep(
+        LoopTask(tuple(cs)),
+        rows,
+        scheduler=q["scheduler"] or None,
+        n_workers=q["workers"] or None,
+        label="comparison",
     )
-    ic = ImprovedInterpolationControl.from_design(d)
-    # MPC on the same task: along-track error weighted too (the MPC also steers the speed,
-    # bounded to [0, 2 v]); |omega| <= u_max as for IC
-    mpc = MPC(
-        q["dt"],
-        np.diag([q["q_lateral"], q["q_lateral"], q["q_heading"]]),
-        np.diag([q["r_omega"], q["r_omega"]]),
-        N=q["horizon"],
-        prediction="frozen",
-        u_min=[0.0, -q["u_max"]],
-        u_max=[2 * q["v"], q["u_max"]],
-    )
-    ref = StraightLine(speed=q["v"])
-    runs = {
-        "ic": simulate_tracking(ic, ref, q["pose0"], q["steps"], q["dt"]),
-        "mpc": simulate_tracking(mpc, ref, q["pose0"], q["steps"], q["dt"]),
-    }
-    metrics: dict[str, Any] = {
-        "task": "straight line, nonlinear unicycle",
-        "pose0": q["pose0"].tolist(),
-    }
-    errs = {}
-    for key, tr in runs.items():
-        cost, e = _line_cost(tr, q)
-        errs[key] = e
-        metrics[key] = {
-            "tracking_cost": cost,
-            "final_error": float(np.linalg.norm(e[-1])),
-            "max_abs_omega": float(np.max(np.abs(tr.u[:, 1]))),
+    # one common start per case, every controller (the figures' runs)
+    e0s = {c.name: nominal_start(c) for c in cs}
+    single = {c.name: {k: evaluate(c, k, e0s[c.name]) for k in c.controllers} for c in cs}
+    trajs = {c.name: {k: c.run(k, e0s[c.name]) for k in c.controllers} for c in cs}
+    original, orig_runs, orig_design, orig_errs = _original(q)
+
+    study: dict[str, Any] = {}
+    timing: dict[str, Any] = {}
+    grouped: dict[tuple[str, str], list[dict[str, Any]]] = {}
+    for (cname, key, _sl, _k), r in zip(what, results, strict=True):
+        grouped.setdefault((cname, key), []).append(r)
+    for c in cs:
+        starts = grid_starts(c, q["grid"])
+        inside = np.concatenate([c.design.C_N.contains(E, tol=1e-9) for E in starts.values()])
+        entry: dict[str, Any] = {
+            "title": CASE_TITLES[c.name],
+            "start": e0s[c.name].tolist(),
+            "grid_starts": int(inside.size),
+            "share_in_cn": float(np.mean(inside)),
+            "volume_cn": float(c.design.C_N.volume),
+            "volume_x": float(c.X.volume),
         }
-    # region of attraction on a grid of starting errors (e1, e2) in X with |e2| < pi (a
-    # heading error is an angle: larger ones wrap around)
-    h_max = min(q["x_max"], 3.0)
-    g1 = np.linspace(-q["x_max"], q["x_max"], q["grid"])
-    g2 = np.linspace(-h_max, h_max, q["grid"])
-    ok = {"ic": 0, "mpc": 0}
-    for e1 in g1:
-        for e2 in g2:
-            pose = np.array([0.0, e1, e2])
-            for key, ctrl in (("ic", ic), ("mpc", mpc)):
-                try:
-                    tr = simulate_tracking(ctrl, ref, pose, q["steps"], q["dt"])
-                except InfeasibleError:
-                    continue
-                _, e = _line_cost(tr, q)
-                inside = bool(np.all(X.contains(e, tol=1e-6))) and bool(
-                    np.all(np.abs(tr.u[:, 1]) <= q["u_max"] + 1e-6)
-                )
-                if inside and np.linalg.norm(e[-1]) < 1e-2:
-                    ok[key] += 1
-    total = q["grid"] ** 2
-    area_x = float(2 * q["x_max"] * 2 * h_max)
-    for key in ok:
-        metrics[key]["region_fraction"] = ok[key] / total
-        metrics[key]["region_area_estimate"] = area_x * ok[key] / total
-    metrics["ic"]["area_cn"] = (
-        d.C_N.intersect(Polytope.from_box([-q["x_max"], -h_max], [q["x_max"], h_max]))
-        .minimal()
-        .volume
-    )
-    metrics["grid"] = q["grid"]
+        timing[c.name] = {}
+        for key in c.controllers:
+            res = grouped[(c.name, key)]
+            s1 = {k: v for k, v in single[c.name][key].items() if k != "times"}
+            entry[key] = {"single": s1, "grid": summarize(res)}
+            timing[c.name][key] = time_stats(res)
+        if "mpc2" in c.controllers:
+            a = [r["outcome"] for r in grouped[(c.name, "mpc1")]]
+            b = [r["outcome"] for r in grouped[(c.name, "mpc2")]]
+            entry["mpc2_same_outcomes_as_mpc1"] = a == b
+        study[c.name] = entry
+    metrics = {"study": study, "original": original, "grid": q["grid"], "N": q["N"]}
+
     res_dir, fig_dir, rrd = section_paths(out_dir, NAME)
     files = [write_json(res_dir / "metrics.json", metrics)]
-    cols = {"step": np.arange(q["steps"] + 1), "t": runs["ic"].t}
-    for key in runs:
-        cols[f"e1_{key}"], cols[f"e2_{key}"] = errs[key][:, 0], errs[key][:, 1]
-        cols[f"omega_{key}"] = pad_last(runs[key].u[:, 1])
-    files.append(write_trajectory_csv(res_dir / "trajectory.csv", cols))
-    fig = figures.comparison(runs["ic"], runs["mpc"], errs["ic"], errs["mpc"], u_max=q["u_max"])
+    files.append(write_json(res_dir / "timing.json", timing, rounded=False))
+    # the maps as tables: one row per start, one outcome column per controller
+    for c in cs:
+        starts = grid_starts(c, q["grid"])
+        cols: dict[str, Any] = {"slice": [], **{f"e{i + 1}": [] for i in range(c.X.dim)}}
+        outs: dict[str, list[int]] = {key: [] for key in c.controllers}
+        for sl, E in starts.items():
+            cols["slice"] += [list(starts).index(sl)] * len(E)
+            for i in range(c.X.dim):
+                cols[f"e{i + 1}"] += E[:, i].tolist()
+        for (cname, key, _sl, _k), r in zip(what, results, strict=True):
+            if cname == c.name:
+                outs[key].append(OUTCOMES.index(r["outcome"]))
+        table = {k: np.asarray(v, dtype=float) for k, v in cols.items()}
+        table |= {f"outcome_{k}": np.asarray(v, dtype=float) for k, v in outs.items()}
+        files.append(write_trajectory_csv(res_dir / f"roa_{c.name}.csv", table))
+        # figure: the map per controller and slice, the IC's C_N slice on top
+        maps: dict[str, dict[str, tuple[np.ndarray, list[str]]]] = {}
+        for key in c.controllers:
+            maps[key] = {}
+            for sl, E in starts.items():
+                oc = [
+                    r["outcome"]
+                    for (cname, k2, s2, _), r in zip(what, results, strict=True)
+                    if cname == c.name and k2 == key and s2 == sl
+                ]
+                axes_ = (0, 1) if c.X.dim == 2 else SLICES[sl][0]
+                maps[key][sl] = (E[:, list(axes_)], oc)
+        if c.X.dim == 2:
+            cn: dict[str, Polytope | None] = {"e1e2": c.design.C_N}
+            axes = SEED_AXES
+        else:
+            cn = {sl: slice_polytope(c.design.C_N, fx) for sl, (_, fx) in SLICES.items()}
+            axes = SLICE_AXES
+        fig = figures.roa_map(
+            maps,
+            cn,
+            axes,
+            {k: LABELS[k] if c.model is not None else ("IC" if k == "ic" else "MPC") for k in maps},
+            title=f"{CASE_TITLES[c.name]}: outcome from each start (N = {q['N']})",
+        )
+        files += figures.save(fig, fig_dir, f"roa_{c.name}", NOTEBOOK)
+        names = (
+            ("$v$ [m/s]", r"$\omega$ [rad/s]") if c.model is not None else (r"$\omega$ [rad/s]",)
+        )
+        fig = figures.study_runs(
+            trajs[c.name],
+            {k: LABELS[k] if c.model is not None else ("IC" if k == "ic" else "MPC") for k in maps},
+            c.input_bounds,
+            names,
+            title=f"{CASE_TITLES[c.name]}: from the same start",
+        )
+        files += figures.save(fig, fig_dir, f"runs_{c.name}", NOTEBOOK)
+    # the original set-up: its trajectories, figure and recording (as before)
+    ic_tr = orig_runs["ic"]
+    cols2 = {"step": np.arange(len(ic_tr.t)), "t": ic_tr.t}
+    for key in orig_runs:
+        cols2[f"e1_{key}"], cols2[f"e2_{key}"] = orig_errs[key][:, 0], orig_errs[key][:, 1]
+        cols2[f"omega_{key}"] = pad_last(orig_runs[key].u[:, 1])
+    files.append(write_trajectory_csv(res_dir / "trajectory.csv", cols2))
+    fig = figures.comparison(
+        orig_runs["ic"], orig_runs["mpc"], orig_errs["ic"], orig_errs["mpc"], u_max=q["u_max"]
+    )
     files += figures.save(fig, fig_dir, "ic_vs_mpc", NOTEBOOK)
+    o = q["original"]
     files.append(
         record_comparison(
             rrd,
-            runs,
-            errs,
-            {"C_N": d.C_N, "Omega": d.Omega},
-            labels={"ic": f"improved IC (N = {q['N']})", "mpc": f"MPC1 (horizon {q['horizon']})"},
+            orig_runs,
+            orig_errs,
+            {"C_N": orig_design.C_N, "Omega": orig_design.Omega},
+            labels={"ic": f"improved IC (N = {o['N']})", "mpc": f"MPC1 (horizon {o['horizon']})"},
             params=params,
             omega_max=q["u_max"],
             about=(
-                "**IC against MPC on the same task**: both track the x axis from the same "
-                f"start pose {q['pose0'].tolist()} with the same weights. Plane (y up): the two "
-                "paths and the reference. Phase plane: (lateral, heading) error of both with "
-                "the IC's C_N and Ω_max. Series: errors, ω with its bound, solve time."
+                "**The original report's comparison**: improved IC and MPC1 track the x axis "
+                f"from the same start pose {np.asarray(o['pose0']).tolist()} with the same "
+                "weights (IC at a fixed speed, MPC with free speed and its own horizon). "
+                "Plane (y up): the two paths and the reference. Phase plane: (lateral, "
+                "heading) error of both with the IC's C_N and Ω_max. Series: errors, ω with "
+                "its bound, solve time. The fair study is in results/comparison/metrics.json "
+                "and figures/comparison/roa_*.png."
             ),
         )
     )
     return SectionResult(
-        NAME, params, runs["ic"], {"C_N": d.C_N}, metrics, files, extra={"mpc": runs["mpc"]}
+        NAME,
+        params,
+        orig_runs["ic"],
+        {"C_N": orig_design.C_N},
+        metrics,
+        files,
+        extra={"mpc": orig_runs["mpc"], "study": trajs, "cases": by_name},
     )

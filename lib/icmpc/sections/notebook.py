@@ -117,14 +117,17 @@ def show(result: SectionResult) -> None:
     from IPython.display import Image, Markdown, display
 
     rows = []
-    for k, v in result.metrics.items():
+
+    def add(prefix: str, v: Any) -> None:  # nested metrics flattened to dotted names
         if isinstance(v, dict):
             for k2, v2 in v.items():
-                rows.append(
-                    f"| {k}.{k2} | {v2:.6g} |" if isinstance(v2, float) else f"| {k}.{k2} | {v2} |"
-                )
+                add(f"{prefix}.{k2}" if prefix else str(k2), v2)
         else:
-            rows.append(f"| {k} | {v:.6g} |" if isinstance(v, float) else f"| {k} | {v} |")
+            rows.append(
+                f"| {prefix} | {v:.6g} |" if isinstance(v, float) else f"| {prefix} | {v} |"
+            )
+
+    add("", result.metrics)
     display(Markdown("| metric | value |\n|---|---|\n" + "\n".join(rows)))
     for f in result.files:
         if f.suffix == ".png":

@@ -1,0 +1,325 @@
+r"""The fair IC-versus-MPC study (issue 8): the same model, sets, weights, horizon and starts
+for every controller, one closed loop per start with a fresh controller, and each metric
+defined once here and used for all.
+
+A :class:`Case` is one task: a reference, the tracking IC's model (:class:`~icmpc.models.
+TrackingModel`) and design (:func:`~icmpc.control.design_tracking_ic`), the weights Q, R and
+the horizon N. Its controllers (:meth:`Case.controller`) are
+
+- ``"ic"``: Algorithm 1 on the design (robust vertex control as :math:`u_v`);
+- ``"mpc1"``: :class:`~icmpc.control.TrackingMPC` with the prediction frozen at the current
+  reference point (the report's MPC1);
+- ``"mpc2"``: the same with the prediction along the reference (the report's MPC2),
+
+all on the robot-frame error e with the transformed inputs u, the same box X, the same input
+box U (v and omega inside their bounds for every e in X), the IC's terminal set and N. The
+seed's own 2-D problem (the straight-line error at fixed speed, Section 1.4.2) is the case
+``"seed"``: IC (Algorithm 1, nominal) and :class:`~icmpc.control.LinearMPC` on the same
+(A, B), X, U, Omega and N (its MPC1 and MPC2 are the same controller).
+
+:func:`evaluate` runs one closed loop on the nonlinear unicycle and classifies it
+(:data:`OUTCOMES`):
+
+- ``violated``: some state left X or some input left its bounds (normalized margin below
+  :data:`VIOLATION_TOL`);
+- ``infeasible``: the controller found no admissible input at some step (for IC: the start
+  is outside C_N; for MPC: the phase-1 LP confirms that no input sequence meets the
+  constraints), without a violation before;
+- ``converged``: the run completed within the constraints and the final full error is at
+  most ``converge_tol``;
+- ``not_converged``: the rest.
+
+Metrics of one loop (:func:`evaluate`): the tracking cost
+:math:`\sum_k e_k^T Q e_k + u_k^T R u_k` over the full error and both (transformed) inputs,
+the settling time (:func:`~icmpc.metrics.settling_time`), the final full error
+:math:`\|e_K\|`, the worst normalized constraint margin (slack over the half-width of each
+bound, min over steps and constraints: 1 at the centre, 0 on a bound, negative outside), and
+the per-step compute times (kept out of the byte-identical results).
+"""
+
+from __future__ import annotations
+
+import hashlib
+import pickle
+from dataclasses import dataclass, field
+from functools import cached_property
+from typing import Any
+
+import numpy as np
+from numpy.typing import ArrayLike, NDArray
+
+from .control import (
+    ICDesign,
+    InterpolationControl,
+    LinearMPC,
+    TrackingMPC,
+    VertexControl,
+)
+from .errors import DimensionError
+from .metrics import settling_time
+from .models import TrackingModel, pose_from_error
+from .polytope import Polytope
+from .references import Reference
+from .simulate import Trajectory, simulate_tracking
+
+__all__ = [
+    "CONTROLLERS",
+    "OUTCOMES",
+    "SLICES",
+    "Case",
+    "LoopTask",
+    "evaluate",
+    "grid_starts",
+    "slice_polytope",
+    "summarize",
+    "time_stats",
+]
+
+Array = NDArray[np.float64]
+
+CONTROLLERS = ("ic", "mpc1", "mpc2")
+OUTCOMES = ("converged", "infeasible", "violated", "not_converged")
+#: a normalized margin below -1e-9 is a violation (relative to each bound's half-width)
+VIOLATION_TOL = 1e-9
+#: the 2-D slices of the 3-D error of the region-of-attraction maps: (axes, fixed axis)
+SLICES = {"e1e2": ((0, 1), 2), "e2e3": ((1, 2), 0)}
+#: read-only parts of the controllers per (case fingerprint, part), per process (a worker
+#: keeps its own across the sweep's chunks)
+_SHARED: dict[tuple[str, str], Any] = {}
+
+
+@dataclass(frozen=True)
+class Case:
+    """One task of the study: what every controller shares (picklable, sent to workers)."""
+
+    name: str
+    reference: Reference
+    design: ICDesign
+    Q: Array
+    R: Array
+    N: int
+    dt: float
+    steps: int
+    converge_tol: float
+    model: TrackingModel | None = None  # None: the seed's 2-D problem
+    speed: float = 1.0  # the seed's fixed speed
+    input_bounds: tuple[Array, Array] = field(
+        default_factory=lambda: (np.zeros(0), np.zeros(0))
+    )  # applied inputs (v, omega) (tracking) or omega (seed)
+    grid_box: tuple[Array, Array] | None = None  # the maps' box (default: X's)
+
+    @property
+    def controllers(self) -> tuple[str, ...]:
+        """The seed's MPC1 and MPC2 are the same controller: only ``mpc1`` is run."""
+        return ("ic", "mpc1") if self.model is None else CONTROLLERS
+
+    @property
+    def X(self) -> Polytope:
+        return self.design.X
+
+    @cached_property
+    def fingerprint(self) -> str:
+        """A digest of everything the controllers are built from (the shared parts' key)."""
+        state = {k: v for k, v in self.__dict__.items() if k != "fingerprint"}
+        return hashlib.sha256(pickle.dumps(state, protocol=5)).hexdigest()
+
+    def controller(self, key: str) -> Any:
+        """A fresh controller (no state carried over from another run). The IC's vertex
+        control (an LP per vertex of C_N to build, read-only afterwards) is built once per
+        process and shared; everything with state (the warm-started LP, the MPC's QP) is
+        new."""
+        if key not in self.controllers:
+            raise DimensionError(
+                f"case {self.name!r} has the controllers {list(self.controllers)}, got {key!r}"
+            )
+        d = self.design
+        if key == "ic":
+            ck = (self.fingerprint, "vertex_control")
+            vc = _SHARED.get(ck)
+            if vc is None:
+                if len(_SHARED) >= 64:
+                    _SHARED.clear()
+                vc = _SHARED[ck] = VertexControl(d.A, d.B, d.C_N, d.U, d.W, d.D)
+            return InterpolationControl(d.K, d.Omega, d.C_N, vc)
+        if self.model is None:
+            return LinearMPC(d.A[0], d.B[0], self.Q, self.R, self.N, d.X, d.U, terminal=d.Omega)
+        return TrackingMPC(
+            self.model,
+            self.Q,
+            self.R,
+            self.N,
+            d.Omega,
+            prediction="frozen" if key == "mpc1" else "time-varying",
+        )
+
+    def start_pose(self, e0: ArrayLike) -> Array:
+        e = np.asarray(e0, dtype=float)
+        if self.model is None:  # line_error of the x axis: (lateral y, heading theta)
+            return np.array([0.0, e[0], e[1]])
+        return pose_from_error(self.reference.sample(0.0).pose[0], e)
+
+    def run(self, key: str, e0: ArrayLike) -> Trajectory:
+        """One closed loop from the error e0 on the nonlinear unicycle, stopped at the first
+        step without an admissible input."""
+        return simulate_tracking(
+            self.controller(key),
+            self.reference,
+            self.start_pose(e0),
+            self.steps,
+            self.dt,
+            speed=self.speed if self.model is None else None,
+            on_infeasible="stop",
+            model=self.model,
+        )
+
+    def transformed_inputs(self, traj: Trajectory) -> Array:
+        """The inputs the controller chose, in the model's coordinates (u of the tracking
+        model: (v_r cos e3 - v, omega_r - omega); the seed's: omega)."""
+        if self.model is None:
+            return traj.u[:, 1:2]
+        k = traj.steps
+        ref = self.reference.sample(traj.t[:k]).inputs
+        E = traj.error[:k]
+        return np.column_stack(
+            [ref[:, 0] * np.cos(E[:, 2]) - traj.u[:, 0], ref[:, 1] - traj.u[:, 1]]
+        )
+
+    def applied_inputs(self, traj: Trajectory) -> Array:
+        return traj.u[:, 1:2] if self.model is None else traj.u
+
+
+def _margin(case: Case, traj: Trajectory) -> tuple[float, float]:
+    """Worst normalized margins of the states (all rows) and of the applied inputs."""
+    Fx, gx, _ = case.X._normalized
+    # X is a box centred at 0 here (both tasks): slack over the half-width g
+    s = float(np.min((gx[None, :] - traj.error @ Fx.T) / gx[None, :]))
+    if traj.steps == 0:
+        return s, 1.0
+    lo, hi = case.input_bounds
+    u = case.applied_inputs(traj)
+    half = (hi - lo) / 2
+    m = float(np.min(np.minimum(u - lo, hi - u) / half))
+    return s, m
+
+
+def evaluate(case: Case, key: str, e0: ArrayLike) -> dict[str, Any]:
+    """The closed loop of controller ``key`` from the error ``e0``: its outcome and metrics
+    (plain numbers), and its per-step compute times under ``"times"``."""
+    e = np.asarray(e0, dtype=float)
+    traj = case.run(key, e)
+    s_margin, u_margin = _margin(case, traj)
+    margin = min(s_margin, u_margin)
+    E = traj.error
+    full = np.linalg.norm(E, axis=1)
+    k = traj.steps
+    uu = case.transformed_inputs(traj)
+    cost = float(
+        np.einsum("ki,ij,kj->", E[:k], case.Q, E[:k]) + np.einsum("ki,ij,kj->", uu, case.R, uu)
+    )
+    if margin < -VIOLATION_TOL:
+        outcome = "violated"
+    elif traj.infeasible_at is not None:
+        outcome = "infeasible"
+    elif full[-1] <= case.converge_tol:
+        outcome = "converged"
+    else:
+        outcome = "not_converged"
+    complete = traj.infeasible_at is None
+    return {
+        "outcome": outcome,
+        "steps_run": int(k),
+        "infeasible_at": -1 if traj.infeasible_at is None else int(traj.infeasible_at),
+        "tracking_cost": cost if complete else None,  # only for runs that completed
+        "settling_time": settling_time(traj.t, E) if complete else None,
+        "final_error": float(full[-1]),
+        "state_margin": s_margin,
+        "input_margin": u_margin,
+        "margin": margin,
+        "times": traj.solve_time.tolist(),
+    }
+
+
+@dataclass(frozen=True)
+class LoopTask:
+    """The sweep's task (:func:`icmpc.sweep.run_sweep`): a start row (case index, controller
+    index, e...) -> :func:`evaluate` (a fresh controller per start)."""
+
+    cases: tuple[Case, ...]
+
+    def __call__(self, row: Array) -> dict[str, Any]:
+        case = self.cases[int(row[0])]
+        key = CONTROLLERS[int(row[1])]
+        n = case.X.dim
+        return evaluate(case, key, row[2 : 2 + n])
+
+
+def grid_starts(case: Case, grid: int) -> dict[str, Array]:
+    """The starting errors of the region-of-attraction maps: a grid x grid grid over X on
+    each 2-D slice (the other error 0), over ``case.grid_box`` if given; the seed's X is 2-D
+    (one slice)."""
+    lo, hi = _box(case.X) if case.grid_box is None else case.grid_box
+    out = {}
+    if case.X.dim == 2:
+        a = np.linspace(lo[0], hi[0], grid)
+        b = np.linspace(lo[1], hi[1], grid)
+        A_, B_ = np.meshgrid(a, b, indexing="ij")
+        out["e1e2"] = np.column_stack([A_.ravel(), B_.ravel()])
+        return out
+    for name, ((i, j), _) in SLICES.items():
+        a = np.linspace(lo[i], hi[i], grid)
+        b = np.linspace(lo[j], hi[j], grid)
+        A_, B_ = np.meshgrid(a, b, indexing="ij")
+        E = np.zeros((grid * grid, 3))
+        E[:, i], E[:, j] = A_.ravel(), B_.ravel()
+        out[name] = E
+    return out
+
+
+def _box(P: Polytope) -> tuple[Array, Array]:
+    V = P.vertices
+    return V.min(axis=0), V.max(axis=0)
+
+
+def slice_polytope(P: Polytope, fixed: int, value: float = 0.0) -> Polytope | None:
+    """The 2-D slice :math:`\\{(x_i, x_j): x \\in P, x_{fixed} = value\\}` (None if empty or
+    flat)."""
+    keep = [k for k in range(P.dim) if k != fixed]
+    S = Polytope(P.F[:, keep], P.g - P.F[:, fixed] * value)
+    try:
+        S = S.minimal()
+    except Exception:  # an empty slice
+        return None
+    if S.is_empty or S.volume <= 0:
+        return None
+    return S
+
+
+def summarize(results: list[dict[str, Any]]) -> dict[str, Any]:
+    """Shares of the outcomes over a list of :func:`evaluate` results, and the metrics over
+    the converged loops (median and max of cost, settling time and final error; the worst
+    margin over all loops that ran)."""
+    n = len(results)
+    out: dict[str, Any] = {"starts": n}
+    for o in OUTCOMES:
+        out[f"share_{o}"] = sum(r["outcome"] == o for r in results) / n if n else 0.0
+    conv = [r for r in results if r["outcome"] == "converged"]
+    for k in ("tracking_cost", "settling_time", "final_error"):
+        v = np.array([r[k] for r in conv], dtype=float)
+        out[f"median_{k}"] = float(np.median(v)) if v.size else None
+        out[f"max_{k}"] = float(np.max(v)) if v.size else None
+    ran = [r["margin"] for r in results if r["steps_run"] > 0]
+    out["worst_margin"] = float(min(ran)) if ran else None
+    return out
+
+
+def time_stats(results: list[dict[str, Any]]) -> dict[str, float | int | None]:
+    """Median, p99 and max of the per-step compute times [us] over the loops."""
+    t = np.concatenate([np.asarray(r["times"], dtype=float) for r in results] or [np.zeros(0)])
+    if t.size == 0:
+        return {"steps": 0, "median_us": None, "p99_us": None, "max_us": None}
+    return {
+        "steps": int(t.size),
+        "median_us": float(np.median(t) * 1e6),
+        "p99_us": float(np.quantile(t, 0.99, method="inverted_cdf") * 1e6),
+        "max_us": float(np.max(t) * 1e6),
+    }
