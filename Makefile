@@ -50,6 +50,7 @@ test: lint tex
 bench: $(STAMP)
 	$(PY) benchmarks/bench_sets.py
 	$(PY) benchmarks/bench_control.py
+	$(PY) benchmarks/bench_sweep.py
 
 clean:
 	rm -rf $(VENV) .pytest_cache .mypy_cache .ruff_cache .hypothesis build

@@ -6,6 +6,7 @@ from __future__ import annotations
 
 import json
 import logging
+import subprocess
 from dataclasses import dataclass
 
 import numpy as np
@@ -80,3 +81,65 @@ def test_bad_arguments():
         run_sweep(task, [[np.nan, 0.0]], progress=False)
     with pytest.raises(DimensionError, match="chunk"):
         run_sweep(task, [[0.0, 0.0]], chunk=0, progress=False)
+
+
+SMALL = ["--grid", "2", "--set", "N=3", "--set", "directions=30", "--set", "steps=12"]
+
+
+def _icmpc(args, tmp):
+    from .checkout import PLAIN_ENV, ROOT
+
+    return subprocess.run(
+        [str(ROOT / ".venv/bin/icmpc"), *args],
+        cwd=ROOT,
+        env=PLAIN_ENV,
+        capture_output=True,
+        text=True,
+        timeout=600,
+    )
+
+
+def test_icmpc_sweep_on_an_existing_cluster_and_locally(tmp_path):
+    """`icmpc sweep comparison --scheduler ADDRESS` uses a running cluster (here two worker
+    processes started by the test), `--workers 1` a local one: the same files, byte for
+    byte (timing.json apart)."""
+    from distributed import LocalCluster
+
+    with LocalCluster(
+        n_workers=2, threads_per_worker=1, processes=True, host="127.0.0.1", dashboard_address=":0"
+    ) as cl:
+        a = _icmpc(
+            [
+                "sweep",
+                "comparison",
+                "--scheduler",
+                cl.scheduler_address,
+                "--out",
+                str(tmp_path / "a"),
+                *SMALL,
+            ],
+            tmp_path,
+        )
+    assert a.returncode == 0, a.stderr[-3000:]
+    assert "on 2 workers" in a.stderr and "closed loops" in a.stderr
+    b = _icmpc(
+        ["sweep", "comparison", "--workers", "1", "--out", str(tmp_path / "b"), *SMALL], tmp_path
+    )
+    assert b.returncode == 0, b.stderr[-3000:]
+    assert "on 1 workers" in b.stderr
+    ra, rb = tmp_path / "a/results/comparison", tmp_path / "b/results/comparison"
+    names = sorted(p.name for p in ra.iterdir() if p.name != "timing.json")
+    assert "roa_figure_eight.csv" in names and "metrics.json" in names
+    for n in names:
+        assert (ra / n).read_bytes() == (rb / n).read_bytes(), n
+
+
+def test_icmpc_sweep_unreachable_scheduler_is_one_line(tmp_path):
+    r = _icmpc(
+        ["sweep", "comparison", "--scheduler", "tcp://127.0.0.1:9", "--out", str(tmp_path), *SMALL],
+        tmp_path,
+    )
+    assert r.returncode == 2
+    lines = r.stderr.strip().splitlines()
+    assert lines[-1].startswith("icmpc: SolverError: run_sweep: could not reach tcp://127.0.0.1:9")
+    assert "Traceback" not in r.stderr

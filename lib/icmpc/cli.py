@@ -1,5 +1,6 @@
-"""The ``icmpc`` command: run a section (directly or through its notebook), show a section's
-parameters, build the report, list the sections.
+"""The ``icmpc`` command: run a section (directly or through its notebook), run the
+comparison's sweeps on a Dask cluster, show a section's parameters, build the report, list the
+sections.
 
 Every error a user can act on ends the command with one line on stderr (``icmpc:
 ParameterError: horizon must be a positive integer, got -3``) and exit status 2.
@@ -24,6 +25,10 @@ _OUT_HELP = (
     "OUT/recordings/<section>.rrd (default: runs/<section>, a folder for one-off runs that git "
     "ignores; --out . writes the pipeline's own results/, figures/, recordings/)"
 )
+
+
+#: the sections whose grids run on Dask (``icmpc sweep``)
+SWEEP_SECTIONS = ("comparison",)
 
 
 def _overrides(pairs: list[str]) -> dict[str, Any]:
@@ -91,6 +96,39 @@ def _parser() -> argparse.ArgumentParser:
         metavar=("KEY", "VALUE"),
         help="change one parameter (VALUE is YAML), as papermill's -p",
     )
+    w = sub.add_parser(
+        "sweep",
+        help="run the comparison's grids of closed loops on a Dask cluster",
+        description="Run the comparison (the fair IC-versus-MPC study) with its grids of "
+        "closed loops on dask.distributed: a local cluster on this machine by default, or the "
+        "cluster of --scheduler. The results are the same for any number of workers.",
+    )
+    w.add_argument("section", choices=SWEEP_SECTIONS)
+    w.add_argument("--params", default="params.yaml", metavar="FILE", help=params_help)
+    w.add_argument("--out", default=None, metavar="OUT", help=_OUT_HELP)
+    w.add_argument(
+        "--scheduler",
+        default=None,
+        metavar="ADDRESS",
+        help="a running Dask scheduler, e.g. tcp://host:8786 (default: a local cluster)",
+    )
+    w.add_argument(
+        "--workers",
+        type=int,
+        default=None,
+        metavar="N",
+        help="local cluster workers (default: one per core)",
+    )
+    w.add_argument(
+        "--grid", type=int, default=None, metavar="N", help="grid points per axis of each map"
+    )
+    w.add_argument(
+        "--set",
+        action="append",
+        default=[],
+        metavar="KEY=VALUE",
+        help="change one more parameter, as for icmpc run",
+    )
     p = sub.add_parser(
         "params",
         help="list a section's parameters: type, range, default, value, meaning",
@@ -113,8 +151,12 @@ def main(argv: list[str] | None = None) -> int:
             if Path(args.params).is_file():
                 current = merged(args.section, read_params_file(args.params), args.params)
             print(describe(args.section, current))
-        elif args.cmd == "run":
+        elif args.cmd in ("run", "sweep"):
             over = _overrides(args.set)
+            if args.cmd == "sweep":
+                for key in ("scheduler", "workers", "grid"):
+                    if getattr(args, key) is not None:
+                        over[key] = getattr(args, key)
             sections.load_params(args.section, args.params, over, none_keeps=False)
             out = _default_out(args.section, args.out)
             t0 = time.perf_counter()
