@@ -37,7 +37,7 @@ stages:
     cmd: .venv/bin/python -m icmpc notebook comparison --out .
     deps: [notebooks/06_comparison.ipynb, lib/icmpc]
     params: [shared, comparison]
-    outs: [results/comparison/trajectory.csv, results/comparison/roa_line.csv, results/comparison/roa_circle.csv, results/comparison/roa_figure_eight.csv, results/comparison/roa_seed.csv, results/comparison/timing.json, figures/comparison, recordings/comparison.rrd, build/notebooks/06_comparison.ipynb]
+    outs: [results/comparison/trajectory.csv, results/comparison/roa_line.csv, results/comparison/roa_circle.csv, results/comparison/roa_figure_eight.csv, results/comparison/roa_seed.csv, results/comparison/timing.json, figures/comparison, recordings/comparison.rrd, recordings/comparison, build/notebooks/06_comparison.ipynb]
     metrics: [results/comparison/metrics.json]
   ic_tracking:
     cmd: .venv/bin/python -m icmpc notebook ic_tracking --out .

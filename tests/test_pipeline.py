@@ -146,6 +146,18 @@ def test_comparison_recording(built):
         assert ents[f"/phase/{who}/path"] == steps + 1
         assert ents[f"/series/omega/{who}"] == steps
     assert ents["/phase/sets/C_N"] == 1
+    # the fair study: one recording per task, every controller from the common start
+    for task, ctrls in (("line", 3), ("circle", 3), ("figure_eight", 3), ("seed", 2)):
+        p = built / "recordings" / "comparison" / f"{task}.rrd"
+        res = subprocess.run(
+            [str(BIN / "rerun"), "rrd", "verify", str(p)], capture_output=True, text=True, env=ENV
+        )
+        assert res.returncode == 0, res.stderr
+        ents = _entities(p)
+        for who in ("ic", "mpc1", "mpc2")[:ctrls]:
+            assert ents[f"/world/{who}/robot"] == steps + 1, (task, who)
+            assert ents[f"/series/omega/{who}"] == steps, (task, who)
+        assert ents["/phase/sets/C_N"] == 1
 
 
 def test_recording_is_named_and_carries_parameters(built):

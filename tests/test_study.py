@@ -205,3 +205,23 @@ def test_circle_mpc1_and_mpc2_coincide():
         e = 0.8 * d.C_N.vertices[0]
         np.testing.assert_array_equal(a.control(e, win).u, b.control(e, win).u)
     assert len(b._cache) == 1
+
+
+def test_tracking_mpc_feasible_set_is_the_members_cn(eight):
+    """The time-invariant case (frozen at one point of the eight): the MPC's feasible set is
+    C_N of its prediction model (Algorithm 4 by the set core, the same X, U and terminal set),
+    checked by phase-1 LPs at random points away from the boundary."""
+    from icmpc.sets import controllable_set
+
+    ref, m, d = eight
+    N = 3
+    win = ref.sample(5.0 + 0.1 * np.arange(N + 1))
+    mpc = TrackingMPC(m, Q3, R2, N, d.Omega, prediction="frozen")
+    A, B = m.member(win.omega[0], win.v[0])
+    C = controllable_set(A[0], B[0], m.X, m.U, d.Omega, N=N)
+    pts = np.random.default_rng(2).uniform(-0.5, 0.5, size=(300, 3))
+    gams = np.array([C.gauge(x) for x in pts])
+    keep = np.abs(gams - 1) > 1e-6
+    assert 20 < np.sum(gams[keep] <= 1) < keep.sum() - 20  # both kinds
+    for x, gam in zip(pts[keep], gams[keep], strict=True):
+        assert mpc.is_feasible(x, win) == (gam <= 1), (x, gam)

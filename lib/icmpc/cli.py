@@ -49,8 +49,11 @@ def _default_out(section: str, out: str | None) -> Path:
 
 def _where(out: Path, section: str) -> str:
     rec = out / "recordings" / section
-    # a section with several recordings (ic_tracking: one per reference) writes a folder
-    recordings = f"{rec}/" if rec.is_dir() else f"{rec}.rrd"
+    # a section with several recordings (ic_tracking: one per reference) writes a folder, the
+    # comparison both (the original's set-up, and one per task of the study)
+    recordings = ", ".join(
+        [f"{rec}.rrd"] * Path(f"{rec}.rrd").is_file() + [f"{rec}/"] * rec.is_dir()
+    ) or f"{rec}.rrd"
     return f"{out / 'results' / section}/, {out / 'figures' / section}/, {recordings}"
 
 
@@ -208,6 +211,9 @@ def _notebook(args: argparse.Namespace) -> int:
             progress_bar=False,
             kernel_name="python3",
             extra_arguments=["--IPKernelApp.log_level=CRITICAL"],
+            # the kernel's stderr as it comes: the progress of long sweeps reaches the
+            # terminal of `dvc repro`, not only the executed notebook
+            stderr_file=sys.stderr,
         )
     except pm.PapermillExecutionError as e:
         if e.ename in _ICMPC_ERRORS:

@@ -556,10 +556,13 @@ def record_comparison(
     params: Mapping[str, Any] | None = None,
     omega_max: float | None = None,
     about: str = "",
+    omega_bounds: tuple[float, float] | None = None,
 ) -> Path:
     """Write ``path`` (.rrd) with several closed loops of the same task side by side: their
     paths against the reference, their (lateral, heading) errors in the phase plane with the
-    sets, and time series of the errors, ω and the solve time per run."""
+    sets (``errors[run]`` has the lateral and the heading error as its two columns), and time
+    series of the errors, ω with its bounds (``omega_bounds``, or ±``omega_max``) and the
+    solve time per run."""
     path.parent.mkdir(parents=True, exist_ok=True)
     labels = dict(labels or {k: k for k in runs})
     colors = dict(zip(runs, (BLUE, RED, GREEN, PURPLE), strict=False))
@@ -612,15 +615,17 @@ def record_comparison(
         for grp, unit in (("lateral", "m"), ("heading", "rad"), ("omega", "rad/s")):
             _series_style(rec, f"series/{grp}/{key}", Series(key, f"{lab} [{unit}]", c))
         _series_style(rec, f"series/solve_time_us/{key}", Series(key, f"{lab} [µs]", c))
-    if omega_max is not None:
+    if omega_bounds is None and omega_max is not None:
+        omega_bounds = (-omega_max, omega_max)
+    if omega_bounds is not None:
         steps = max(r.steps for r in runs.values())
         t_end = float(first.t[max(steps - 1, 0)])
         _bound_lines(
             rec,
             "omega",
             [Series("omega", "ω [rad/s]", GRAY)],
-            np.array([-omega_max]),
-            np.array([omega_max]),
+            np.array([omega_bounds[0]]),
+            np.array([omega_bounds[1]]),
             t_end,
             steps,
         )

@@ -106,7 +106,10 @@ def run_sweep(
                 file=sys.stderr,
                 flush=True,
             )
-        futures = client.map(_run_chunk, [task] * len(pieces), pieces, pure=False)
+        # the task (for the study: every design, C_N with hundreds of facets) goes to each
+        # worker once, not with every chunk
+        task_f = client.scatter(task, broadcast=True, hash=False)
+        futures = client.map(_run_chunk, [task_f] * len(pieces), pieces, pure=False)
         index = {f.key: i for i, f in enumerate(futures)}
         out: list[Sequence[dict[str, Any]] | None] = [None] * len(pieces)
         done, t_last = 0, time.monotonic()

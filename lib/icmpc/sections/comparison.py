@@ -317,14 +317,48 @@ def run(params: dict[str, Any], out_dir: str | Path = ".") -> SectionResult:
         names = (
             ("$v$ [m/s]", r"$\omega$ [rad/s]") if c.model is not None else (r"$\omega$ [rad/s]",)
         )
+        run_labels = {
+            k: LABELS[k] if c.model is not None else ("IC" if k == "ic" else "MPC") for k in maps
+        }
         fig = figures.study_runs(
             trajs[c.name],
-            {k: LABELS[k] if c.model is not None else ("IC" if k == "ic" else "MPC") for k in maps},
+            run_labels,
             c.input_bounds,
             names,
             title=f"{CASE_TITLES[c.name]}: from the same start",
         )
         files += figures.save(fig, fig_dir, f"runs_{c.name}", NOTEBOOK)
+        # the runs from the common start in the viewer: (lateral, heading) errors and the sets
+        d = c.design
+        if c.model is None:
+            errs = {k: tr.error for k, tr in trajs[c.name].items()}
+            rsets = {"C_N": d.C_N, "Omega": d.Omega}
+            w_b = (-q["u_max"], q["u_max"])
+        else:
+            errs = {k: tr.error[:, 1:] for k, tr in trajs[c.name].items()}
+            rsets = {"C_N": d.C_N.project([1, 2]), "Omega": d.Omega.project([1, 2])}
+            w_b = c.model.omega_bounds
+        files.append(
+            record_comparison(
+                rrd.with_suffix("") / f"{c.name}.rrd",
+                trajs[c.name],
+                errs,
+                rsets,
+                labels={k: run_labels[k] for k in trajs[c.name]},
+                params=params,
+                omega_bounds=w_b,
+                about=(
+                    f"**The fair study, {CASE_TITLES[c.name]}**: "
+                    + ", ".join(run_labels[k] for k in trajs[c.name])
+                    + " from the same start error "
+                    + f"{np.round(e0s[c.name], 4).tolist()} with the same model, sets, weights "
+                    f"and N = {q['N']}. Plane (y up): the paths and the reference. Phase plane: "
+                    "lateral against heading error with the IC's C_N and Omega"
+                    + (" (projections on these two errors)" if c.model is not None else "")
+                    + ". Series: errors, ω with its bounds, solve time."
+                ),
+            )
+        )
     # the original set-up: its trajectories, figure and recording (as before)
     ic_tr = orig_runs["ic"]
     cols2 = {"step": np.arange(len(ic_tr.t)), "t": ic_tr.t}
