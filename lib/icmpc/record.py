@@ -486,12 +486,13 @@ def record(
         lo, hi = (np.asarray(b, dtype=float).reshape(-1) for b in input_bounds)
         _bound_lines(rec, "input", ins, lo, hi, float(traj.t[max(traj.steps - 1, 0)]), traj.steps)
 
-    r_phase = 0.012 * pb.span
-    r_world = 0.012 * wb.span if tracking else 0.0
+    # points of a fixed size on the screen (a radius in plot units hides small errors when
+    # the view is zoomed in, and grows with the zoom)
+    r_phase = r_world = rr.Radius.ui_points(4.0)
     for k in range(len(traj.t)):
         rec.set_time("step", sequence=k)
         rec.set_time("time", duration=float(traj.t[k]))
-        rec.log("phase/error", rr.Points2D([E[k, :2]], colors=[RED], radii=[r_phase]))
+        rec.log("phase/error", rr.Points2D([E[k, :2]], colors=[RED], radii=r_phase))
         rec.log(
             "phase/path",
             rr.LineStrips2D([E[: k + 1, :2]], colors=[RED], radii=rr.Radius.ui_points(1.0)),
@@ -501,7 +502,7 @@ def record(
         if tracking:
             assert traj.reference is not None
             S = traj.state
-            rec.log("world/robot", rr.Points2D([S[k, :2]], colors=[RED], radii=[r_world]))
+            rec.log("world/robot", rr.Points2D([S[k, :2]], colors=[RED], radii=r_world))
             rec.log(
                 "world/heading",
                 rr.Arrows2D(
@@ -519,7 +520,9 @@ def record(
             )
             rec.log(
                 "world/target",
-                rr.Points2D([traj.reference[k, :2]], colors=[(60, 60, 60)], radii=[0.7 * r_world]),
+                rr.Points2D(
+                    [traj.reference[k, :2]], colors=[(60, 60, 60)], radii=rr.Radius.ui_points(3.0)
+                ),
             )
         if k < traj.steps:
             for i, s in enumerate(ins):
@@ -629,7 +632,7 @@ def record_comparison(
             t_end,
             steps,
         )
-    r_world, r_phase = 0.012 * wb.span, 0.012 * pb.span
+    r_world = r_phase = rr.Radius.ui_points(4.0)  # fixed on screen, whatever the zoom
     for key, tr in runs.items():
         c, e = colors[key], errors[key]
         for k in range(len(tr.t)):
@@ -638,13 +641,13 @@ def record_comparison(
             S = tr.state
             rec.log(
                 f"world/{key}/robot",
-                rr.Points2D([S[k, :2]], colors=[c], radii=[r_world]),
+                rr.Points2D([S[k, :2]], colors=[c], radii=r_world),
             )
             rec.log(
                 f"world/{key}/trail",
                 rr.LineStrips2D([S[: k + 1, :2]], colors=[c], radii=rr.Radius.ui_points(1.0)),
             )
-            rec.log(f"phase/{key}/error", rr.Points2D([e[k, :2]], colors=[c], radii=[r_phase]))
+            rec.log(f"phase/{key}/error", rr.Points2D([e[k, :2]], colors=[c], radii=r_phase))
             rec.log(
                 f"phase/{key}/path",
                 rr.LineStrips2D([e[: k + 1, :2]], colors=[c], radii=rr.Radius.ui_points(1.0)),

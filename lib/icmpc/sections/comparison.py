@@ -356,6 +356,12 @@ def run(params: dict[str, Any], out_dir: str | Path = ".") -> SectionResult:
                     "lateral against heading error with the IC's C_N and Omega"
                     + (" (projections on these two errors)" if c.model is not None else "")
                     + ". Series: errors, ω with its bounds, solve time."
+                    + (
+                        " MPC1 and MPC2 are the same controller on a constant reference: one"
+                        " line hides the other."
+                        if c.model is not None and c.name != "figure_eight"
+                        else ""
+                    )
                 ),
             )
         )
