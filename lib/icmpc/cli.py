@@ -51,9 +51,10 @@ def _where(out: Path, section: str) -> str:
     rec = out / "recordings" / section
     # a section with several recordings (ic_tracking: one per reference) writes a folder, the
     # comparison both (the original's set-up, and one per task of the study)
-    recordings = ", ".join(
-        [f"{rec}.rrd"] * Path(f"{rec}.rrd").is_file() + [f"{rec}/"] * rec.is_dir()
-    ) or f"{rec}.rrd"
+    recordings = (
+        ", ".join([f"{rec}.rrd"] * Path(f"{rec}.rrd").is_file() + [f"{rec}/"] * rec.is_dir())
+        or f"{rec}.rrd"
+    )
     return f"{out / 'results' / section}/, {out / 'figures' / section}/, {recordings}"
 
 
