@@ -83,6 +83,24 @@ class ICResult(ControlResult):
     r_o: Array = field(default_factory=lambda: np.zeros(0))
 
 
+_new_object = object.__new__
+
+
+def ic_result(u: Array, solve_time: float, c: float, r_v: Array, r_o: Array) -> ICResult:
+    """``ICResult(u=u, solve_time=solve_time, c=c, r_v=r_v, r_o=r_o)`` (status "optimal")
+    without the frozen dataclass's per-field ``object.__setattr__`` calls: the same value
+    (equal, same repr), built in about a sixth of the time (a per-step hot path)."""
+    r = _new_object(ICResult)
+    d = r.__dict__
+    d["u"] = u
+    d["status"] = "optimal"
+    d["solve_time"] = solve_time
+    d["c"] = c
+    d["r_v"] = r_v
+    d["r_o"] = r_o
+    return r
+
+
 @dataclass(frozen=True)
 class MPCResult(ControlResult):
     """MPC: optimal cost V(x) (with the constant term) and the planned input errors."""

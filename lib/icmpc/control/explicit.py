@@ -50,10 +50,12 @@ evaluation.
 
 from __future__ import annotations
 
+import itertools
 import json
 import time
 from dataclasses import dataclass
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
@@ -62,7 +64,7 @@ from scipy.spatial import ConvexHull, QhullError
 from .._io import atomic_write_text
 from ..errors import IcmpcError
 from ..polytope import Polytope
-from .base import ICResult, check_state
+from .base import ICResult, check_state, ic_result
 from .interpolation import ICDesign
 from .vertex import VertexControl, _outside
 
@@ -74,6 +76,9 @@ Array = NDArray[np.float64]
 OMEGA_TOL = 1e-12
 #: a barycentric coordinate above -BARY_TOL counts as inside the simplex
 BARY_TOL = 1e-9
+#: cells per axis of the point-location grid of the fast path (2-D and 3-D)
+GRID_CELLS = {2: 64, 3: 20}
+_F64 = np.dtype(np.float64)
 
 
 @dataclass(frozen=True)
@@ -88,6 +93,20 @@ class _Partition:
     a: Array  # (S, n) c = a x + b per simplex
     b: Array  # (S,)
     simplicial: NDArray[np.bool_]  # (F,) the facet is one simplex (a unique split)
+
+
+@dataclass(frozen=True)
+class _Grid:
+    """Plain-Python data of the fast path (floats and tuples: no numpy call per step)."""
+
+    lo: list[float]  # lower corner of the grid
+    inv_h: list[float]  # 1 / cell size per axis
+    k: int  # cells per axis
+    cells: list[tuple[Any, ...]]  # (gauge rows, omega flag, omega rows, candidates)
+    laws: list[tuple[Any, ...]]  # per simplex: (a..., b, ((L_u row..., l_u), ...), r_v rows...)
+    box: list[tuple[float, float]] | None  # U as a box (else None: InputSet.admissible)
+    box1: tuple[float, float] | None  # the bounds of a single input (m = 1, a box)
+    gmax: float
 
 
 class ExplicitInterpolationControl:
@@ -135,6 +154,8 @@ class ExplicitInterpolationControl:
         self._shape = (n,)
         self._Tx = np.ascontiguousarray(p.T[:, :, :n])
         self._Tc = np.ascontiguousarray(p.T[:, :, n])
+        self._grid = self._build_grid() if n in GRID_CELLS else None
+        self._fast = {2: self._fast2, 3: self._fast3}.get(n) if self._grid is not None else None
 
     @classmethod
     def from_design(cls, d: ICDesign) -> ExplicitInterpolationControl:
@@ -206,6 +227,87 @@ class ExplicitInterpolationControl:
         counts = np.bincount(facet_of, minlength=used.size)
         return _Partition(simp, facet_of, Ef, ef, T, L, lc, a, b, counts == 1)
 
+    def _build_grid(self) -> _Grid:
+        r"""The point-location grid of the fast path (:meth:`_fast2`, :meth:`_fast3`): a
+        uniform grid over the bounding box of :math:`C_N`; each cell keeps the rows of the
+        gauge of :math:`C_N` that can exceed 1 + tol in it, whether it lies in
+        :math:`\Omega` (or meets it, with the rows of :math:`\Omega` that cross it), and
+        the simplices that may meet it (each of its barycentric coordinates is >= 0
+        somewhere in the cell, and their bounding boxes overlap), those holding the cell's
+        centre first. Conservative: a candidate may miss the cell, never the reverse (the
+        cells are widened by 1e-9 of their size)."""
+        n, p = self.n, self._part
+        k = GRID_CELLS[n]
+        V = self.C_N.vertices
+        span = V.max(axis=0) - V.min(axis=0)
+        lo = V.min(axis=0) - 1e-6 * span
+        hi = V.max(axis=0) + 1e-6 * span
+        h = (hi - lo) / k
+        idx = np.indices((k,) * n).reshape(n, -1).T  # C order: flat = ((i k) + j) k + l
+        centers = lo + (idx + 0.5) * h
+        half = 0.5 * h * (1.0 + 1e-6)
+
+        def box_max(F: Array, off: Array) -> Array:  # max over each cell of F x + off
+            out: Array = centers @ F.T + (np.abs(F) @ half + off)
+            return out
+
+        gmax = box_max(self._FgN, np.zeros(self._FgN.shape[0]))
+        rows_in = gmax > self._gmax - 1e-9  # rows that may exceed 1 + tol in the cell
+        Fo, go = self._Fo, self._go_tol / (1 + self.tol)
+        omax = box_max(Fo, -go)
+        omin = -box_max(-Fo, go)
+        in_omega = np.all(omax <= -1e-9 * go, axis=1)
+        meets_omega = np.all(omin <= 1e-9 * go, axis=1)
+        o_rows = omax > -1e-9 * go
+        P = np.vstack([self.C_N.vertices, self.Omega.vertices])
+        S = p.T.shape[0]
+        cands: list[list[int]] = [[] for _ in range(centers.shape[0])]
+        order: list[list[float]] = [[] for _ in range(centers.shape[0])]
+        for s0 in range(0, S, 64):
+            sl = slice(s0, min(S, s0 + 64))
+            Tx, Tc = self._Tx[sl], self._Tc[sl]  # (s, n+1, n), (s, n+1)
+            # per cell and simplex: the largest of each barycentric coordinate over the cell
+            lam_c = np.einsum("cj,sij->csi", centers, Tx) + Tc[None]
+            lam_max = lam_c + np.einsum("j,sij->si", half, np.abs(Tx))[None]
+            Ps = P[p.simplices[sl]]  # (s, n+1, n)
+            bb_lo, bb_hi = Ps.min(axis=1), Ps.max(axis=1)
+            overlap = np.all(
+                (bb_lo[None] <= (centers + half)[:, None])
+                & (bb_hi[None] >= (centers - half)[:, None]),
+                axis=2,
+            )
+            hit = overlap & np.all(lam_max >= -1e-9, axis=2)
+            score = lam_c.min(axis=2)
+            for c_, s_ in zip(*np.nonzero(hit), strict=True):
+                cands[c_].append(s0 + int(s_))
+                order[c_].append(-float(score[c_, s_]))
+        simp: list[tuple[float | int, ...]] = [(*p.T[s].reshape(-1).tolist(), s) for s in range(S)]
+        cells: list[tuple[Any, ...]] = []
+        for c_ in range(centers.shape[0]):
+            rows = tuple(tuple(r) for r in self._FgN[rows_in[c_]].tolist())
+            om = 1 if in_omega[c_] else (2 if meets_omega[c_] else 0)
+            orows = (
+                tuple(
+                    (*f, gj)
+                    for f, gj in zip(Fo[o_rows[c_]].tolist(), go[o_rows[c_]].tolist(), strict=True)
+                )
+                if om == 2
+                else ()
+            )
+            cs = [cands[c_][i] for i in np.argsort(order[c_], kind="stable")]
+            cells.append((rows, om, orows, tuple(simp[s] for s in cs)))
+        m = self.m
+        laws: list[tuple[Any, ...]] = []
+        for s in range(S):
+            rows_ = [(*L_, l_) for L_, l_ in zip(p.L[s].tolist(), p.l[s].tolist(), strict=True)]
+            # (a, b, the input rows, then the rows of r_v flattened)
+            laws.append(
+                (*p.a[s].tolist(), float(p.b[s]), tuple(rows_[:m]), *itertools.chain(*rows_[m:]))
+            )
+        box = self.inputs._bounds if self.inputs._box is not None else None
+        box1 = box[0] if box is not None and m == 1 else None
+        return _Grid(lo.tolist(), (1.0 / h).tolist(), k, cells, laws, box, box1, self._gmax)
+
     # ------------------------------------------------------------------ online
     def regions(self) -> list[Array]:
         """The vertices (x-space) of each simplicial region of C_N \\ Omega."""
@@ -241,6 +343,144 @@ class ExplicitInterpolationControl:
                 return int(cands[best])
         return k  # pragma: no cover - the loop always returns
 
+    def _inputs(self, u: list[float]) -> Array:
+        """u made admissible (a box clipped in floats, else :meth:`InputSet.admissible`)."""
+        g = self._grid
+        assert g is not None
+        if g.box is None:
+            return self.inputs.admissible(np.array(u))
+        out = []
+        for v, (lo, hi) in zip(u, g.box, strict=True):
+            out.append(lo if v < lo else (hi if v > hi else v))
+        return np.array(out)
+
+    def _in_omega(self, x: Array, t0: float) -> ICResult:
+        """u = K x (made admissible), c = 0, the split (0, x): x in Omega."""
+        return ic_result(
+            self.inputs.admissible(self.K @ x), time.perf_counter() - t0, 0.0, 0.0 * x, x.copy()
+        )
+
+    def _fast2(self, x: Array, t0: float) -> ICResult | None:
+        """The 2-D fast path in plain floats: the grid cell of x, its gauge rows, Omega, and
+        the first candidate simplex with all barycentric coordinates >= 0 (exactly: then
+        its plane is c*(x), as c* is convex and piecewise affine). None when nothing is
+        certified (x outside the grid, on a region's edge to rounding, outside C_N, NaN):
+        the reference path (:meth:`_locate`) decides then, with its tolerances."""
+        g = self._grid
+        assert g is not None
+        x0, x1 = x.tolist()
+        lo, ih, k = g.lo, g.inv_h, g.k
+        i = (x0 - lo[0]) * ih[0]
+        j = (x1 - lo[1]) * ih[1]
+        if not (0.0 <= i < k and 0.0 <= j < k):
+            return None
+        rows, om, orows, cands = g.cells[int(i) * k + int(j)]
+        gmax = g.gmax
+        for a, b in rows:
+            if a * x0 + b * x1 > gmax:
+                return None
+        if om == 1:
+            return self._in_omega(x, t0)
+        if om == 2:
+            for a, b, r in orows:
+                if a * x0 + b * x1 > r:
+                    break
+            else:
+                return self._in_omega(x, t0)
+        for t00, t01, t02, t10, t11, t12, t20, t21, t22, s in cands:
+            if (
+                t00 * x0 + t01 * x1 + t02 >= 0.0
+                and t10 * x0 + t11 * x1 + t12 >= 0.0
+                and t20 * x0 + t21 * x1 + t22 >= 0.0
+            ):
+                a0, a1, b, ur, p0, q0, r0, p1, q1, r1 = g.laws[s]
+                c = a0 * x0 + a1 * x1 + b
+                if c <= OMEGA_TOL:
+                    return None
+                if g.box1 is not None:  # one input, a box: the seed's case
+                    p, q, r = ur[0]
+                    v = p * x0 + q * x1 + r
+                    lo_, hi_ = g.box1
+                    u = np.array([lo_ if v < lo_ else (hi_ if v > hi_ else v)])
+                else:
+                    u = self._inputs([p * x0 + q * x1 + r for p, q, r in ur])
+                v0 = p0 * x0 + q0 * x1 + r0
+                v1 = p1 * x0 + q1 * x1 + r1
+                return ic_result(
+                    u,
+                    time.perf_counter() - t0,
+                    c if c < 1.0 else 1.0,
+                    np.array([v0, v1]),
+                    np.array([x0 - v0, x1 - v1]),
+                )
+        return None
+
+    def _fast3(self, x: Array, t0: float) -> ICResult | None:
+        """The 3-D fast path (as :meth:`_fast2`)."""
+        g = self._grid
+        assert g is not None
+        x0, x1, x2 = x.tolist()
+        lo, ih, k = g.lo, g.inv_h, g.k
+        i = (x0 - lo[0]) * ih[0]
+        j = (x1 - lo[1]) * ih[1]
+        l_ = (x2 - lo[2]) * ih[2]
+        if not (0.0 <= i < k and 0.0 <= j < k and 0.0 <= l_ < k):
+            return None
+        rows, om, orows, cands = g.cells[(int(i) * k + int(j)) * k + int(l_)]
+        gmax = g.gmax
+        for a, b, c in rows:
+            if a * x0 + b * x1 + c * x2 > gmax:
+                return None
+        if om == 1:
+            return self._in_omega(x, t0)
+        if om == 2:
+            for a, b, c, r in orows:
+                if a * x0 + b * x1 + c * x2 > r:
+                    break
+            else:
+                return self._in_omega(x, t0)
+        for (
+            t00,
+            t01,
+            t02,
+            t03,
+            t10,
+            t11,
+            t12,
+            t13,
+            t20,
+            t21,
+            t22,
+            t23,
+            t30,
+            t31,
+            t32,
+            t33,
+            s,
+        ) in cands:
+            if (
+                t00 * x0 + t01 * x1 + t02 * x2 + t03 >= 0.0
+                and t10 * x0 + t11 * x1 + t12 * x2 + t13 >= 0.0
+                and t20 * x0 + t21 * x1 + t22 * x2 + t23 >= 0.0
+                and t30 * x0 + t31 * x1 + t32 * x2 + t33 >= 0.0
+            ):
+                a0, a1, a2, b, ur, p0, q0, w0, r0, p1, q1, w1, r1, p2, q2, w2, r2 = g.laws[s]
+                c = a0 * x0 + a1 * x1 + a2 * x2 + b
+                if c <= OMEGA_TOL:
+                    return None
+                u = self._inputs([p * x0 + q * x1 + w * x2 + r for p, q, w, r in ur])
+                v0 = p0 * x0 + q0 * x1 + w0 * x2 + r0
+                v1 = p1 * x0 + q1 * x1 + w1 * x2 + r1
+                v2 = p2 * x0 + q2 * x1 + w2 * x2 + r2
+                return ic_result(
+                    u,
+                    time.perf_counter() - t0,
+                    c if c < 1.0 else 1.0,
+                    np.array([v0, v1, v2]),
+                    np.array([x0 - v0, x1 - v1, x2 - v2]),
+                )
+        return None
+
     def control(self, x: ArrayLike) -> ICResult:
         r"""The explicit IC input at x; raises InfeasibleError outside C_N (gauge given).
 
@@ -249,8 +489,14 @@ class ExplicitInterpolationControl:
         :math:`c^* = 0` is exactly :math:`x \in \Omega` (u = K x there). Then the simplex
         that holds x (:meth:`_locate`) and one affine evaluation give u and the split r_v."""
         t0 = time.perf_counter()
-        if type(x) is np.ndarray and x.dtype == np.float64 and x.shape == self._shape:
-            x_ = x  # the hot path (NaN is caught by the gauge test below)
+        if type(x) is np.ndarray and x.dtype is _F64 and x.shape == self._shape:
+            if self._fast is not None:
+                r = self._fast(x, t0)
+                if r is not None:
+                    return r
+            x_ = x  # (NaN is caught by the gauge test below)
+        elif type(x) is np.ndarray and x.dtype == np.float64 and x.shape == self._shape:
+            x_ = x
         else:
             x_ = check_state(x, self.n, "ExplicitInterpolationControl")
         s = self._M @ x_
