@@ -10,6 +10,7 @@ from __future__ import annotations
 import math
 import time
 from dataclasses import dataclass, field
+from typing import TypeVar
 
 import daqp
 import numpy as np
@@ -98,6 +99,18 @@ def ic_result(u: Array, solve_time: float, c: float, r_v: Array, r_o: Array) -> 
     d["c"] = c
     d["r_v"] = r_v
     d["r_o"] = r_o
+    return r
+
+
+_R = TypeVar("_R", bound=ControlResult)
+
+
+def fast_result(cls: type[_R], **fields: object) -> _R:
+    """``cls(**fields)`` for a result dataclass without ``__post_init__`` (all of them),
+    every field given: the same value, without the frozen dataclass's per-field
+    ``object.__setattr__`` (a per-step hot path)."""
+    r = _new_object(cls)
+    r.__dict__.update(fields)
     return r
 
 

@@ -2,6 +2,7 @@ r"""Model predictive control of the tracking error, eqs. (2.5)–(2.11) (MPC1 an
 
 from __future__ import annotations
 
+import ctypes
 import functools
 import math
 import time
@@ -24,10 +25,10 @@ from .._check import (
 )
 from .._lp import solve_lp
 from ..errors import DimensionError, InfeasibleError, SolverError
-from ..models import tracking_error_prediction
 from ..polytope import Polytope
 from ..references import RefSamples
-from .base import DEFAULT_QP_SOLVER, InputSet, MPCResult, check_state
+from ._condense import TrackingCondenser
+from .base import DEFAULT_QP_SOLVER, InputSet, MPCResult, check_state, fast_result
 
 __all__ = ["MPC", "LinearMPC", "condense", "condense_loop", "robot_frame_model"]
 
@@ -246,26 +247,45 @@ class MPC:
         self._Qdiag = Qbar  # block diagonal of Q-bar
         self._Rbar = np.kron(np.eye(self.N), R_)
         self._Nn, self._Nm = Nn, Nm
+        # the hot path: the world-frame prediction in one gather-scatter, and DAQP called
+        # directly (with the same data qpsolvers would give it) for an input-box QP
+        self._condenser = TrackingCondenser(self.N, self.dt)
+        self._daqp_direct = solver == "daqp"
+        self._A0 = np.zeros((0, Nm))
+        self._sense = np.zeros(Nm, dtype=ctypes.c_int)
 
     def window(self, ref: RefSamples) -> tuple[Array, Array, Array]:
         """(theta_r, v_r, u_r) over the horizon from ``ref`` (samples k, k+1, ...)."""
         if ref.t.shape[0] < 1:
             raise DimensionError("MPC.control needs at least one reference sample")
+        N = self.N
+        ur = np.empty((N, 2))
         if self.prediction == "frozen":
-            idx = np.zeros(self.N, dtype=int)
+            th, vr = np.full(N, ref.theta[0]), np.full(N, ref.v[0])
+            ur[:, 1] = ref.omega[0]
         else:
-            if ref.t.shape[0] < self.N:
+            if ref.t.shape[0] < N:
                 raise DimensionError(
-                    f"MPC2 needs {self.N} reference samples (the horizon), got {ref.t.shape[0]}"
+                    f"MPC2 needs {N} reference samples (the horizon), got {ref.t.shape[0]}"
                 )
-            idx = np.arange(self.N)
-        return ref.theta[idx], ref.v[idx], np.column_stack([ref.v[idx], ref.omega[idx]])
+            th, vr = ref.theta[:N].copy(), ref.v[:N].copy()
+            ur[:, 1] = ref.omega[:N]
+        ur[:, 0] = vr
+        return th, vr, ur
 
     def control(self, pose: ArrayLike, ref: RefSamples, step: int | None = None) -> MPCResult:
         """Input (v, omega) for the robot pose (x, y, theta), given the reference samples
         from the current step on (at least N of them for MPC2)."""
         t0 = time.perf_counter()
-        xi = finite_vector("MPC.control", "pose (x, y, theta)", pose, 3)
+        if (
+            type(pose) is np.ndarray
+            and pose.dtype == np.float64
+            and pose.shape == (3,)
+            and math.isfinite(float(np.add.reduce(pose)))
+        ):
+            xi = pose  # the hot path: read only
+        else:
+            xi = finite_vector("MPC.control", "pose (x, y, theta)", pose, 3)
         if not isinstance(ref, RefSamples):
             raise DimensionError(
                 f"MPC.control: ref must be RefSamples (from Reference.sample), got "
@@ -278,14 +298,18 @@ class MPC:
         th, vr, ur = self.window(ref)
         if self.frame == "world":
             e0 = np.array([dx, dy, dth])
-            Phi, Gam = tracking_error_prediction(th, vr, self.dt)
+            # = tracking_error_prediction(th, vr, self.dt), bit for bit
+            S, Gam = self._condenser(th, vr)
+            Phi = self._condenser.phi(S)
         else:
             c, s = math.cos(xi[2]), math.sin(xi[2])
             e0 = np.array([c * dx + s * dy, -s * dx + c * dy, dth])
             Phi, Gam = condense_loop(*robot_frame_model(vr, ur[:, 1], self.dt))
         n, N, m = self.n, self.N, self.m
         QG = np.matmul(self._Qdiag, Gam.reshape(N, n, -1)).reshape(self._Nn, -1)
-        H = 2.0 * (Gam.T @ QG + self._Rbar)
+        H = Gam.T @ QG
+        H += self._Rbar
+        H *= 2.0  # 2 (Gamma^T Q Gamma + R), in place
         pe = Phi @ e0
         f = 2.0 * (QG.T @ pe)
         lb = (self.u_min - ur).reshape(-1)
@@ -307,9 +331,17 @@ class MPC:
                 lb = np.concatenate([lb, [0.0]])
                 ub = np.concatenate([ub, [np.inf]])
         try:
-            z = qpsolvers.solve_qp(
-                H, f, G, h, lb=lb, ub=ub, solver=self.solver, **self.solver_options
-            )
+            if self._daqp_direct and G is None:
+                # what qpsolvers' DAQP interface passes for a box-only QP (the bounds as
+                # DAQP's simple bounds), without its per-call checks and copies
+                x_, _, flag, _ = daqp.solve(
+                    H, f, self._A0, ub, lb, self._sense, primal_start=None, **self.solver_options
+                )
+                z = x_ if flag > 0 else None
+            else:
+                z = qpsolvers.solve_qp(
+                    H, f, G, h, lb=lb, ub=ub, solver=self.solver, **self.solver_options
+                )
         except Exception as e:  # backend errors, re-raised with the step
             where = "" if step is None else f" at step {step}"
             raise SolverError(f"MPC{where}: QP solver {self.solver!r} failed: {e}") from e
@@ -320,7 +352,7 @@ class MPC:
                 f"cannot be met over the horizon from e0 = {np.array2string(e0, precision=4)} "
                 "with the input bounds (use soft_state=True, or freeze the reference)"
             )
-        if not np.all(np.isfinite(z)):
+        if not np.isfinite(z).all():
             where = "" if step is None else f" at step {step}"
             raise SolverError(
                 f"MPC{where}: QP solver {self.solver!r} returned a non-finite solution; check "
@@ -330,8 +362,13 @@ class MPC:
         Qpe = np.matmul(self._Qdiag, pe.reshape(N, n, 1)).reshape(-1)
         cost = float(du @ (0.5 * (H[: self._Nm, : self._Nm] @ du) + f[: self._Nm]) + pe @ Qpe)
         u = ur[0] + du[:m]
-        return MPCResult(
-            u=u, solve_time=time.perf_counter() - t0, cost=cost, u_plan=du.reshape(N, m)
+        return fast_result(
+            MPCResult,
+            u=u,
+            status="optimal",
+            solve_time=time.perf_counter() - t0,
+            cost=cost,
+            u_plan=du.reshape(N, m),
         )
 
 
