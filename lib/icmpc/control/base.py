@@ -10,7 +10,7 @@ from __future__ import annotations
 import math
 import time
 from dataclasses import dataclass, field
-from typing import TypeVar
+from typing import Any, TypeVar
 
 import daqp
 import numpy as np
@@ -48,6 +48,9 @@ LP_SOLVERS = ("daqp", "highs")
 PRIMAL_TOL = 1e-10
 
 _BIG = 1e30
+#: active sets whose factorization StepLP keeps (then it starts again: a bound on memory)
+_POLISH_CACHE = 4096
+_MISSING: Any = object()
 _TIGHT = ("primal_feasibility_tolerance", "dual_feasibility_tolerance")
 
 
@@ -159,7 +162,14 @@ class StepLP:
     DAQP (default) gets the bounds as simple bounds and keeps one workspace
     (``daqp.Model``): set up on the first call, then only the right-hand side is updated, which
     also warm-starts from the last active set (measured here: about 3 us per solve against 11
-    us through ``daqp.solve``). HiGHS is the reference back end."""
+    us through ``daqp.solve``). HiGHS is the reference back end.
+
+    ``reuse_vertex``: first try the last step's optimal vertex for the new right-hand side,
+    when it was certified unique (strictly complementary multipliers, which do not depend on
+    the right-hand side): if it is still feasible to 1e-12 it is the unique optimum, the
+    point DAQP and the polish would give, and DAQP is not called. Off for LPs whose DAQP
+    warm start matters to later steps (the improved IC's Minkowski variant, whose many
+    degenerate optima go to HiGHS: skipping DAQP there changes which do, to ~1e-14)."""
 
     def __init__(
         self,
@@ -168,8 +178,11 @@ class StepLP:
         lb: Array,
         ub: Array,
         solver: str = DEFAULT_LP_SOLVER,
+        reuse_vertex: bool = True,
     ) -> None:
         self.solver = check_solver(solver, LP_SOLVERS, "LP")
+        #: try the last step's unique optimal vertex before DAQP (see :meth:`solve`)
+        self.reuse_vertex = reuse_vertex
         self.c = np.ascontiguousarray(c, dtype=float)
         self.G = np.ascontiguousarray(G, dtype=float)
         self.lb = np.asarray(lb, dtype=float)
@@ -191,12 +204,26 @@ class StepLP:
         #: whether the last solve's optimum is certified unique (a strictly complementary
         #: vertex); False when unknown (HiGHS)
         self.last_unique = False
+        self._polish_cache: dict[bytes, tuple[Any, ...] | None] = {}
+        self._bounded = np.flatnonzero(np.isfinite(self.lb) | np.isfinite(self.ub))
+        self._lb_b = self._lower_nb[self._bounded]
+        self._ub_b = self._bu[: self._nb][self._bounded]
+        #: the active set of the last certified unique optimum (tried first next step)
+        self._guess: tuple[Any, ...] | None = None
 
     def solve(self, h: Array) -> tuple[Array, float, int]:
         """Returns (z, solve time [s], exit flag: 1 optimal, -1 infeasible, else failure)."""
         t0 = time.perf_counter()
         if self.solver == "daqp":
             self._bu[self._nb :] = h
+            if self._guess is not None:
+                # the last step's optimal vertex, if it is still primal feasible, is still
+                # optimal (its multipliers do not depend on h) and, strictly complementary,
+                # the unique optimum: the point DAQP and the polish would return
+                zg = self._vertex(self._guess)
+                if zg is not None:
+                    self.last_unique = True
+                    return zg, time.perf_counter() - t0, 1
             if self._model is None:
                 self._model = daqp.Model()
                 self._model.settings = {"primal_tol": PRIMAL_TOL}
@@ -235,28 +262,64 @@ class StepLP:
         feasible to 1e-12 (relative) and its own multipliers,
         :math:`\mu = -G_{act}^{-T} c`, have the signs of optimality (:math:`\ge 0` on
         upper bounds, :math:`\le 0` on lower bounds, to 1e-10). Returns (z, certified)."""
+        # everything but the vertex itself depends only on the active set (which rows, which
+        # at a lower bound): its LU, the multipliers and their verdict are computed once per
+        # active set and kept (the same numbers as computing them anew: a pure cache)
+        key = np.sign(lam).tobytes()
+        entry = self._polish_cache.get(key, _MISSING)
+        if entry is _MISSING:
+            entry = self._active_set(lam)
+            if len(self._polish_cache) >= _POLISH_CACHE:
+                self._polish_cache.clear()
+            self._polish_cache[key] = entry
+        if entry is None:  # not a vertex, or a singular active set (degenerate vertex)
+            return z, False
+        zp = self._vertex(entry)
+        if zp is None:
+            return z, False
+        ok, unique = entry[5], entry[6]
+        self.last_unique = unique
+        self._guess = entry if ok and unique and self.reuse_vertex else None
+        return zp, ok
+
+    def _vertex(self, entry: tuple[Any, ...]) -> Array | None:
+        """The vertex of an active set (:meth:`_active_set`) for the current right-hand
+        side, or None if it is not feasible to 1e-12 (relative)."""
+        act, low_pos, low_idx, lu, piv = entry[:5]
+        b = self._bu[act]
+        if low_pos is not None:
+            b[low_pos] = self._lower[low_idx]
+        zp, _info = _dgetrs(lu, piv, b)
+        tol = 1e-12 * (1.0 + abs(b).max())
+        # rows G z <= h, then the finite simple bounds (the infinite ones cannot be violated)
+        if (self.G @ zp - self._bu[self._nb :]).max() > tol:
+            return None
+        bi = self._bounded
+        if bi.size:
+            zb = zp[bi]
+            if (zb - self._ub_b).max() > tol or (self._lb_b - zb).max() > tol:
+                return None
+        return np.asarray(zp, dtype=float)
+
+    def _active_set(self, lam: Array) -> tuple[Any, ...] | None:
+        """The part of :meth:`_polish` fixed by the active set of DAQP's multipliers ``lam``:
+        (rows, positions and rows at a lower bound, LU and pivots of G_act, certified,
+        unique), or None when the set is not a vertex or is singular."""
         act = lam.nonzero()[0]
         if act.size != self._nb:
-            return z, False
+            return None
         Ga = self._Gfull[act]
-        b = self._bu[act]
         low = lam[act] < 0  # active at a lower bound (lam < 0 in DAQP's convention)
-        if low.any():
-            b[low] = self._lower[act[low]]
         lu, piv, info = _dgetrf(Ga)  # LAPACK directly, one LU for both systems
-        if info != 0:  # singular active set (degenerate vertex)
-            return z, False
-        zp, info = _dgetrs(lu, piv, b)
-        tol = 1e-12 * (1.0 + abs(b).max())
-        if (self._Gfull @ zp - self._bu).max() > tol or (self._lower_nb - zp).max() > tol:
-            return z, False
+        if info != 0:
+            return None
         mu, info = _dgetrs(lu, piv, self._negc, trans=1)  # G_act^T mu = -c
         # signs of optimality: mu >= 0 on upper bounds, <= 0 on lower bounds; strictly
         # complementary (every active multiplier away from 0): the unique minimizer
         ms = float((mu * np.where(low, -1.0, 1.0)).min())
-        ok = ms >= -1e-10
-        self.last_unique = ms > 1e-9
-        return np.asarray(zp, dtype=float), ok
+        low_pos = np.flatnonzero(low) if low.any() else None
+        low_idx = act[low] if low.any() else None
+        return act, low_pos, low_idx, lu, piv, ms >= -1e-10, ms > 1e-9
 
     def solve_cold(self, h: Array) -> tuple[Array, int]:
         """The same LP solved from scratch by HiGHS: the confirmation of a fast solver's
@@ -359,7 +422,10 @@ class InputSet:
         """u itself when it is in U, else its projection (box) or scaling (polytope)."""
         if self._box is not None:
             vals = u.tolist()  # plain floats: far cheaper than numpy for a few inputs
-            if all(a <= v <= b for v, (a, b) in zip(vals, self._bounds, strict=True)):
+            for v, (a, b) in zip(vals, self._bounds, strict=True):
+                if not a <= v <= b:
+                    break
+            else:
                 return u
             return np.array(
                 [min(max(v, a), b) for v, (a, b) in zip(vals, self._bounds, strict=True)]

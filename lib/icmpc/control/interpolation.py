@@ -24,7 +24,15 @@ from ..sets import (
     lifted_controllable_set,
     lqr_invariant_set,
 )
-from .base import DEFAULT_LP_SOLVER, ICResult, InputSet, StepLP, StepQP, check_state
+from .base import (
+    DEFAULT_LP_SOLVER,
+    ICResult,
+    InputSet,
+    StepLP,
+    StepQP,
+    check_state,
+    ic_result,
+)
 from .lqr import dlqr
 from .vertex import VertexControl, _outside
 
@@ -221,14 +229,9 @@ class InterpolationControl:
         x_ = check_state(x, self.n, "InterpolationControl")
         Fox = self._Fo @ x_
         if (Fox <= self._go_tol).all():
-            return ICResult(
-                u=self.inputs.admissible(self.K @ x_),
-                solve_time=time.perf_counter() - t0,
-                c=0.0,
-                r_v=0.0 * x_,
-                r_o=x_,
-            )
-        gam = float(np.max(self._FgN @ x_))
+            u = self.inputs.admissible(self.K @ x_)
+            return ic_result(u, time.perf_counter() - t0, 0.0, 0.0 * x_, x_)
+        gam = float((self._FgN @ x_).max())
         if gam > 1 + self.tol:
             raise _outside(x_, gam, "C_N")
         np.subtract(self._go, Fox, out=self._h_tail)
@@ -241,7 +244,7 @@ class InterpolationControl:
         else:
             r_v = self._split(x_, c_star, z[: self.n] if flag == 1 else x_)
         u = self.inputs.admissible(self.vc.feedback(r_v) + self.K @ (x_ - r_v))
-        return ICResult(u=u, solve_time=time.perf_counter() - t0, c=c_star, r_v=r_v, r_o=x_ - r_v)
+        return ic_result(u, time.perf_counter() - t0, c_star, r_v, x_ - r_v)
 
     def _split(self, x: Array, c_star: float, r_lp: Array) -> Array:
         r"""The split :math:`r_v` made unique: among the splits with
@@ -357,7 +360,15 @@ class ImprovedInterpolationControl:
         lb = np.full(nz, -np.inf)
         ub = np.full(nz, np.inf)
         lb[-1], ub[-1] = 0.0, 1.0
-        self._lp = StepLP(c, G, lb, ub, solver)
+        self._lp = StepLP(c, G, lb, ub, solver, reuse_vertex=variant == "lifted")
+        self._go_tol = go * (1.0 + OMEGA_TOL)
+        nF = FN.shape[0]
+        if variant == "lifted":
+            self._h = np.zeros(nF + Fo.shape[0])
+            self._h_var = self._h[nF:]
+        else:
+            self._h = np.concatenate([np.zeros(nF), go, self._gu])
+            self._h_var = self._h[:nF]
         if variant == "lifted":
             if U is None:
                 raise DimensionError("the lifted variant needs the input set U (U=...)")
@@ -415,14 +426,16 @@ class ImprovedInterpolationControl:
         t0 = time.perf_counter()
         x_ = check_state(x, self.n, "ImprovedInterpolationControl")
         Fox = self._Fo @ x_
-        if np.all(Fox <= self._go * (1.0 + OMEGA_TOL)):
+        if (Fox <= self._go_tol).all():
             u = self.inputs.admissible(self.K @ x_)
-            return ICResult(u=u, solve_time=time.perf_counter() - t0, c=0.0, r_v=0.0 * x_, r_o=x_)
+            return ic_result(u, time.perf_counter() - t0, 0.0, 0.0 * x_, x_)
         n, m, N = self.n, self.m, self.N
+        h = self._h  # the right-hand side, filled in place (read only until the next step)
         if self.variant == "lifted":
-            h = np.concatenate([np.zeros(self._FN.shape[0]), self._go - Fox])
+            np.subtract(self._go, Fox, out=self._h_var)  # [0; g_o - F_o x]
         else:
-            h = np.concatenate([-(self._FNxA @ x_), self._go, self._gu])
+            np.matmul(self._FNxA, x_, out=self._h_var)  # [-F_N,x A x; g_o; g_u]
+            np.negative(self._h_var, out=self._h_var)
         z, _, flag = self._lp.solve(h)  # DAQP's "infeasible" is confirmed cold by HiGHS
         if flag == 1:
             c_star = min(1.0, max(0.0, float(z[-1])))
@@ -446,16 +459,12 @@ class ImprovedInterpolationControl:
         if self.variant == "lifted":
             r_v = zr[:n]
             u = self.inputs.admissible(zr[n : n + m] + self.K @ (x_ - r_v))  # (1.21)
-            return ICResult(
-                u=u, solve_time=time.perf_counter() - t0, c=c_star, r_v=r_v, r_o=x_ - r_v
-            )
+            return ic_result(u, time.perf_counter() - t0, c_star, r_v, x_ - r_v)
         u = self.inputs.admissible(zr[:m])
         r_o = zr[m : m + n]
         x_next = self._A @ x_ + self._B @ u
         # the split reported is the successor's: x+ = r_v + r_o
-        return ICResult(
-            u=u, solve_time=time.perf_counter() - t0, c=c_star, r_v=x_next - r_o, r_o=r_o
-        )
+        return ic_result(u, time.perf_counter() - t0, c_star, x_next - r_o, r_o)
 
     def _successor_gauge(self, x: Array) -> tuple[float, Array]:
         """min over u in U of the gauge of A x + B u in the implicit C_N (one HiGHS LP), and
