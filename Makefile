@@ -48,6 +48,7 @@ test: lint tex
 	$(PY) -m pytest
 
 bench: $(STAMP)
+	$(PY) -m pip install --quiet -e '.[bench]'  # cvxpygen, for the compiled MPC anchor
 	$(PY) benchmarks/bench_sets.py
 	$(PY) benchmarks/bench_control.py
 
