@@ -164,12 +164,14 @@ class StepLP:
     also warm-starts from the last active set (measured here: about 3 us per solve against 11
     us through ``daqp.solve``). HiGHS is the reference back end.
 
-    ``reuse_vertex``: first try the last step's optimal vertex for the new right-hand side,
-    when it was certified unique (strictly complementary multipliers, which do not depend on
-    the right-hand side): if it is still feasible to 1e-12 it is the unique optimum, the
-    point DAQP and the polish would give, and DAQP is not called. Off for LPs whose DAQP
-    warm start matters to later steps (the improved IC's Minkowski variant, whose many
-    degenerate optima go to HiGHS: skipping DAQP there changes which do, to ~1e-14)."""
+    ``reuse_vertex`` (off by default): first try the last step's optimal vertex for the new
+    right-hand side, when it was certified unique (strictly complementary multipliers, which
+    do not depend on the right-hand side): if it is still feasible to 1e-12 it is accepted
+    and DAQP is not called (about 4 us less per step). Off by default because it changes
+    results at the certificate's tolerance: where two vertices are both certified (a nearly
+    degenerate optimum), the reused one can differ from DAQP's by ~1e-9 (measured: the
+    tracking IC along the figure eight, 3e-9 in u from step 8), and skipping DAQP changes
+    its warm start, hence which later steps fall back to HiGHS."""
 
     def __init__(
         self,
@@ -178,7 +180,7 @@ class StepLP:
         lb: Array,
         ub: Array,
         solver: str = DEFAULT_LP_SOLVER,
-        reuse_vertex: bool = True,
+        reuse_vertex: bool = False,
     ) -> None:
         self.solver = check_solver(solver, LP_SOLVERS, "LP")
         #: try the last step's unique optimal vertex before DAQP (see :meth:`solve`)
@@ -205,9 +207,11 @@ class StepLP:
         #: vertex); False when unknown (HiGHS)
         self.last_unique = False
         self._polish_cache: dict[bytes, tuple[Any, ...] | None] = {}
-        self._bounded = np.flatnonzero(np.isfinite(self.lb) | np.isfinite(self.ub))
-        self._lb_b = self._lower_nb[self._bounded]
-        self._ub_b = self._bu[: self._nb][self._bounded]
+        # the finite simple bounds (index, lower, upper; +-_BIG where one side is infinite)
+        bounded = np.flatnonzero(np.isfinite(self.lb) | np.isfinite(self.ub))
+        self._bounds_f = [
+            (int(i), float(self._lower[i]), float(self._bu[i])) for i in bounded.tolist()
+        ]
         #: the active set of the last certified unique optimum (tried first next step)
         self._guess: tuple[Any, ...] | None = None
 
@@ -294,11 +298,11 @@ class StepLP:
         # rows G z <= h, then the finite simple bounds (the infinite ones cannot be violated)
         if (self.G @ zp - self._bu[self._nb :]).max() > tol:
             return None
-        bi = self._bounded
-        if bi.size:
-            zb = zp[bi]
-            if (zb - self._ub_b).max() > tol or (self._lb_b - zb).max() > tol:
-                return None
+        if self._bounds_f:  # few finite bounds: plain floats (the same IEEE operations)
+            zl = zp.tolist()
+            for i, lo, hi in self._bounds_f:
+                if zl[i] - hi > tol or lo - zl[i] > tol:
+                    return None
         return np.asarray(zp, dtype=float)
 
     def _active_set(self, lam: Array) -> tuple[Any, ...] | None:

@@ -360,7 +360,7 @@ class ImprovedInterpolationControl:
         lb = np.full(nz, -np.inf)
         ub = np.full(nz, np.inf)
         lb[-1], ub[-1] = 0.0, 1.0
-        self._lp = StepLP(c, G, lb, ub, solver, reuse_vertex=variant == "lifted")
+        self._lp = StepLP(c, G, lb, ub, solver)
         self._go_tol = go * (1.0 + OMEGA_TOL)
         nF = FN.shape[0]
         if variant == "lifted":
