@@ -51,6 +51,7 @@ _BIG = 1e30
 #: active sets whose factorization StepLP keeps (then it starts again: a bound on memory)
 _POLISH_CACHE = 4096
 _MISSING: Any = object()
+_max_reduce = np.maximum.reduce  # ndarray.max without its Python-level wrapper
 _TIGHT = ("primal_feasibility_tolerance", "dual_feasibility_tolerance")
 
 
@@ -207,6 +208,7 @@ class StepLP:
         #: vertex); False when unknown (HiGHS)
         self.last_unique = False
         self._polish_cache: dict[bytes, tuple[Any, ...] | None] = {}
+        self._h_rows = self._bu[nb:]  # a view: the rows' right-hand side, set per solve
         # the finite simple bounds (index, lower, upper; +-_BIG where one side is infinite)
         bounded = np.flatnonzero(np.isfinite(self.lb) | np.isfinite(self.ub))
         self._bounds_f = [
@@ -294,9 +296,11 @@ class StepLP:
         if low_pos is not None:
             b[low_pos] = self._lower[low_idx]
         zp, _info = _dgetrs(lu, piv, b)
-        tol = 1e-12 * (1.0 + abs(b).max())
+        tol = 1e-12 * (1.0 + max(map(abs, b.tolist())))  # = abs(b).max(), in floats
         # rows G z <= h, then the finite simple bounds (the infinite ones cannot be violated)
-        if (self.G @ zp - self._bu[self._nb :]).max() > tol:
+        w = self.G @ zp
+        np.subtract(w, self._h_rows, out=w)
+        if _max_reduce(w) > tol:
             return None
         if self._bounds_f:  # few finite bounds: plain floats (the same IEEE operations)
             zl = zp.tolist()

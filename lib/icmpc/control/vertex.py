@@ -20,6 +20,7 @@ from .base import (
     StepQP,
     VertexResult,
     check_state,
+    fast_result,
 )
 
 __all__ = ["MinkowskiControl", "VertexControl"]
@@ -180,7 +181,14 @@ class VertexControl:
             raise _outside(x_, gam, "C_N")
         s = self.region(x_)
         u = np.zeros(self.m) if s < 0 else self.inputs.admissible(self._K[s] @ x_)
-        return VertexResult(u=u, solve_time=time.perf_counter() - t0, gauge=gam, region=s)
+        return fast_result(
+            VertexResult,
+            u=u,
+            status="optimal",
+            solve_time=time.perf_counter() - t0,
+            gauge=gam,
+            region=s,
+        )
 
 
 class MinkowskiControl:
@@ -246,6 +254,8 @@ class MinkowskiControl:
         self._Fg = F / g[:, None]
         Fu, gu, _ = U.minimal()._normalized
         self._gu = gu
+        self._h = np.concatenate([np.zeros(self._FA.shape[0]), gu])
+        self._h_var = self._h[: self._FA.shape[0]]
         G = np.vstack(
             [np.hstack([Ft @ Bi, -g[:, None]]) for Bi in Bs]
             + [np.hstack([Fu, np.zeros((Fu.shape[0], 1))])]
@@ -277,7 +287,11 @@ class MinkowskiControl:
         gam = max(0.0, float(np.max(self._Fg @ x_)))
         if gam > 1 + self.tol:
             raise _outside(x_, gam, "the set C")
-        h = np.concatenate([-(self._FA @ x_) - self._margin, self._gu])
+        h = self._h  # [-(F A x) - margins; g_u], filled in place (read only until next step)
+        hv = self._h_var
+        np.matmul(self._FA, x_, out=hv)
+        np.negative(hv, out=hv)
+        np.subtract(hv, self._margin, out=hv)
         z, _, flag = self._lp.solve(h)
         if flag != 1:  # the message is only formatted on failure (it costs more than the LP)
             self._lp.require(flag, f"Minkowski control LP (C.1/C.2) at x = {x_}")
@@ -293,4 +307,6 @@ class MinkowskiControl:
                 if ft == 1 and np.max(np.abs(zt[: self.m])) > np.max(np.abs(u)) + 1e-12:
                     u = zt[: self.m]
         u = self.inputs.admissible(np.array(u, dtype=float))
-        return MinkowskiResult(u=u, solve_time=time.perf_counter() - t0, gauge=lam)
+        return fast_result(
+            MinkowskiResult, u=u, status="optimal", solve_time=time.perf_counter() - t0, gauge=lam
+        )
