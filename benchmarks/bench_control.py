@@ -287,8 +287,8 @@ def mpc_cvxpy(N, Q, R, u_min, u_max, prediction):
 
 
 def machine_info() -> dict[str, Any]:
-    """Facts about the machine (platform, CPU model and count, Python and numpy versions)."""
-    import os
+    """Facts about the machine (platform, CPU model and count, Python and numpy versions,
+    BLAS threads)."""
     import platform
 
     cpu = platform.processor() or platform.machine()
@@ -305,6 +305,7 @@ def machine_info() -> dict[str, Any]:
         "cpus": os.cpu_count(),
         "python": platform.python_version(),
         "numpy": np.__version__,
+        "blas_threads": os.environ.get("OPENBLAS_NUM_THREADS", "library default"),
     }
 
 
@@ -315,7 +316,25 @@ def main(argv: list[str] | None = None) -> int:
         "--baseline-steps", type=int, default=25, help="states timed for each cvxpy baseline"
     )
     ap.add_argument("--out", type=Path, default=RESULTS)
+    ap.add_argument(
+        "--blas-threads",
+        type=int,
+        default=1,
+        help="BLAS threads (default 1, as a real-time loop runs; 0: the library's default). "
+        "On a 2-core machine shared with other work, OpenBLAS' threads made the N = 50 MPC "
+        "step 16 ms instead of 0.3 ms",
+    )
     args = ap.parse_args(argv)
+    if args.blas_threads > 0 and os.environ.get("ICMPC_BENCH_BLAS") != str(args.blas_threads):
+        # numpy is loaded already: its BLAS takes the thread count from the environment at
+        # load, so the benchmark runs itself again with it set
+        t = str(args.blas_threads)
+        env = dict(os.environ, ICMPC_BENCH_BLAS=t)
+        for var in ("OPENBLAS_NUM_THREADS", "OMP_NUM_THREADS", "MKL_NUM_THREADS"):
+            env[var] = t
+        sys.stdout.flush()
+        sys.stderr.flush()
+        os.execve(sys.executable, [sys.executable, *sys.argv], env)
 
     def say(msg: str) -> None:
         print(msg, file=sys.stderr, flush=True)
@@ -546,6 +565,7 @@ def main(argv: list[str] | None = None) -> int:
         )
     for case, why in skipped:
         print(f"{case}: cvxpygen anchor not available: {why}")
+    print(f"BLAS threads: {os.environ.get('OPENBLAS_NUM_THREADS', 'library default')}")
     print(f"wrote {args.out}")
     return 0
 
