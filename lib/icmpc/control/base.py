@@ -129,7 +129,7 @@ class MPCResult(ControlResult):
 def check_state(x: ArrayLike, n: int, who: str) -> Array:
     """A finite state vector of length n (a copy), or a DimensionError naming the controller."""
     if type(x) is np.ndarray and x.dtype == np.float64 and x.shape == (n,):  # the hot path
-        if not math.isfinite(float(np.add.reduce(x))):
+        if not math.isfinite(sum(x.tolist()) if n <= 8 else float(np.add.reduce(x))):
             raise DimensionError(f"{who}.control got a state with NaN or inf: {x}")
         return x.copy()
     if isinstance(x, str | bytes):
