@@ -246,6 +246,7 @@ class MPC:
         Qbar[-1] = P_
         self._Qdiag = Qbar  # block diagonal of Q-bar
         self._Rbar = np.kron(np.eye(self.N), R_)
+        self._Qdiag2, self._Rbar2 = 2.0 * Qbar, 2.0 * self._Rbar  # exact: see control
         self._Nn, self._Nm = Nn, Nm
         # the hot path: the world-frame prediction in one gather-scatter, and DAQP called
         # directly (with the same data qpsolvers would give it) for an input-box QP
@@ -306,12 +307,13 @@ class MPC:
             e0 = np.array([c * dx + s * dy, -s * dx + c * dy, dth])
             Phi, Gam = condense_loop(*robot_frame_model(vr, ur[:, 1], self.dt))
         n, N, m = self.n, self.N, self.m
-        QG = np.matmul(self._Qdiag, Gam.reshape(N, n, -1)).reshape(self._Nn, -1)
-        H = Gam.T @ QG
-        H += self._Rbar
-        H *= 2.0  # 2 (Gamma^T Q Gamma + R), in place
+        # 2 (Gamma^T Q Gamma + R) and 2 Gamma^T Q Phi e0 with the 2 folded into Q and R:
+        # scaling by 2 is exact in floating point, so these are the same numbers
+        QG2 = np.matmul(self._Qdiag2, Gam.reshape(N, n, -1)).reshape(self._Nn, -1)
+        H = Gam.T @ QG2
+        H += self._Rbar2
         pe = Phi @ e0
-        f = 2.0 * (QG.T @ pe)
+        f = QG2.T @ pe
         lb = (self.u_min - ur).reshape(-1)
         ub = (self.u_max - ur).reshape(-1)
         G = h = None
