@@ -10,6 +10,7 @@ from __future__ import annotations
 import math
 import time
 from dataclasses import dataclass, field
+from typing import Any, TypeVar
 
 import daqp
 import numpy as np
@@ -27,6 +28,7 @@ __all__ = [
     "LP_SOLVERS",
     "ControlResult",
     "ICResult",
+    "InPlaceViews",
     "InputSet",
     "MPCResult",
     "MinkowskiResult",
@@ -47,7 +49,35 @@ LP_SOLVERS = ("daqp", "highs")
 PRIMAL_TOL = 1e-10
 
 _BIG = 1e30
+#: active sets whose factorization StepLP keeps (then it starts again: a bound on memory)
+_POLISH_CACHE = 4096
+_MISSING: Any = object()
+_max_reduce = np.maximum.reduce  # ndarray.max without its Python-level wrapper
 _TIGHT = ("primal_feasibility_tolerance", "dual_feasibility_tolerance")
+
+
+class InPlaceViews:
+    """Pickling (a Dask worker) and ``copy.deepcopy`` keep the views into arrays that a step
+    fills in place: numpy copies a view as an array of its own, which would no longer see
+    (or reach) its base, and the copy would compute with stale data. ``_views`` maps each
+    view's attribute to (its base's attribute, the slice); ``_unpicklable`` names attributes
+    rebuilt on demand (set to None in the copy, e.g. a solver's C object)."""
+
+    _views: dict[str, tuple[str, slice]]
+    _unpicklable: tuple[str, ...] = ()
+
+    def __getstate__(self) -> dict[str, Any]:
+        state = self.__dict__.copy()
+        for name in self._views:
+            state.pop(name, None)
+        for name in self._unpicklable:
+            state[name] = None
+        return state
+
+    def __setstate__(self, state: dict[str, Any]) -> None:
+        self.__dict__.update(state)
+        for name, (base, where) in self._views.items():
+            setattr(self, name, getattr(self, base)[where])
 
 
 @dataclass(frozen=True)
@@ -83,6 +113,36 @@ class ICResult(ControlResult):
     r_o: Array = field(default_factory=lambda: np.zeros(0))
 
 
+_new_object = object.__new__
+
+
+def ic_result(u: Array, solve_time: float, c: float, r_v: Array, r_o: Array) -> ICResult:
+    """``ICResult(u=u, solve_time=solve_time, c=c, r_v=r_v, r_o=r_o)`` (status "optimal")
+    without the frozen dataclass's per-field ``object.__setattr__`` calls: the same value
+    (equal, same repr), built in about a sixth of the time (a per-step hot path)."""
+    r = _new_object(ICResult)
+    d = r.__dict__
+    d["u"] = u
+    d["status"] = "optimal"
+    d["solve_time"] = solve_time
+    d["c"] = c
+    d["r_v"] = r_v
+    d["r_o"] = r_o
+    return r
+
+
+_R = TypeVar("_R", bound=ControlResult)
+
+
+def fast_result(cls: type[_R], **fields: object) -> _R:
+    """``cls(**fields)`` for a result dataclass without ``__post_init__`` (all of them),
+    every field given: the same value, without the frozen dataclass's per-field
+    ``object.__setattr__`` (a per-step hot path)."""
+    r = _new_object(cls)
+    r.__dict__.update(fields)
+    return r
+
+
 @dataclass(frozen=True)
 class MPCResult(ControlResult):
     """MPC: optimal cost V(x) (with the constant term) and the planned input errors."""
@@ -94,7 +154,7 @@ class MPCResult(ControlResult):
 def check_state(x: ArrayLike, n: int, who: str) -> Array:
     """A finite state vector of length n (a copy), or a DimensionError naming the controller."""
     if type(x) is np.ndarray and x.dtype == np.float64 and x.shape == (n,):  # the hot path
-        if not math.isfinite(float(np.add.reduce(x))):
+        if not math.isfinite(sum(x.tolist()) if n <= 8 else float(np.add.reduce(x))):
             raise DimensionError(f"{who}.control got a state with NaN or inf: {x}")
         return x.copy()
     if isinstance(x, str | bytes):
@@ -118,7 +178,7 @@ def check_solver(solver: str, choices: tuple[str, ...], kind: str) -> str:
     return solver
 
 
-class StepLP:
+class StepLP(InPlaceViews):
     r"""An LP with fixed matrix and cost, solved per step for a new right-hand side:
 
     .. math::
@@ -128,7 +188,18 @@ class StepLP:
     DAQP (default) gets the bounds as simple bounds and keeps one workspace
     (``daqp.Model``): set up on the first call, then only the right-hand side is updated, which
     also warm-starts from the last active set (measured here: about 3 us per solve against 11
-    us through ``daqp.solve``). HiGHS is the reference back end."""
+    us through ``daqp.solve``). HiGHS is the reference back end.
+
+    ``reuse_vertex`` (off by default): first try the last step's optimal vertex for the new
+    right-hand side, when it was certified unique (strictly complementary multipliers, which
+    do not depend on the right-hand side): if it is still feasible to 1e-12 it is accepted
+    and DAQP is not called (about 4 us less per step). Off by default because it changes
+    results at the certificate's tolerance: where two vertices are both certified (a nearly
+    degenerate optimum), the reused one can differ from DAQP's by ~1e-9 (measured: the
+    tracking IC along the figure eight, 3e-9 in u from step 8), and skipping DAQP changes
+    its warm start, hence which later steps fall back to HiGHS."""
+
+    _unpicklable = ("_model",)  # DAQP's model: set up again on the first solve of a copy
 
     def __init__(
         self,
@@ -137,8 +208,11 @@ class StepLP:
         lb: Array,
         ub: Array,
         solver: str = DEFAULT_LP_SOLVER,
+        reuse_vertex: bool = False,
     ) -> None:
         self.solver = check_solver(solver, LP_SOLVERS, "LP")
+        #: try the last step's unique optimal vertex before DAQP (see :meth:`solve`)
+        self.reuse_vertex = reuse_vertex
         self.c = np.ascontiguousarray(c, dtype=float)
         self.G = np.ascontiguousarray(G, dtype=float)
         self.lb = np.asarray(lb, dtype=float)
@@ -160,12 +234,30 @@ class StepLP:
         #: whether the last solve's optimum is certified unique (a strictly complementary
         #: vertex); False when unknown (HiGHS)
         self.last_unique = False
+        self._polish_cache: dict[bytes, tuple[Any, ...] | None] = {}
+        self._h_rows = self._bu[nb:]  # a view: the rows' right-hand side, set per solve
+        self._views = {"_lower_nb": ("_lower", slice(0, nb)), "_h_rows": ("_bu", slice(nb, None))}
+        # the finite simple bounds (index, lower, upper; +-_BIG where one side is infinite)
+        bounded = np.flatnonzero(np.isfinite(self.lb) | np.isfinite(self.ub))
+        self._bounds_f = [
+            (int(i), float(self._lower[i]), float(self._bu[i])) for i in bounded.tolist()
+        ]
+        #: the active set of the last certified unique optimum (tried first next step)
+        self._guess: tuple[Any, ...] | None = None
 
     def solve(self, h: Array) -> tuple[Array, float, int]:
         """Returns (z, solve time [s], exit flag: 1 optimal, -1 infeasible, else failure)."""
         t0 = time.perf_counter()
         if self.solver == "daqp":
             self._bu[self._nb :] = h
+            if self._guess is not None:
+                # the last step's optimal vertex, if it is still primal feasible, is still
+                # optimal (its multipliers do not depend on h) and, strictly complementary,
+                # the unique optimum: the point DAQP and the polish would return
+                zg = self._vertex(self._guess)
+                if zg is not None:
+                    self.last_unique = True
+                    return zg, time.perf_counter() - t0, 1
             if self._model is None:
                 self._model = daqp.Model()
                 self._model.settings = {"primal_tol": PRIMAL_TOL}
@@ -204,28 +296,66 @@ class StepLP:
         feasible to 1e-12 (relative) and its own multipliers,
         :math:`\mu = -G_{act}^{-T} c`, have the signs of optimality (:math:`\ge 0` on
         upper bounds, :math:`\le 0` on lower bounds, to 1e-10). Returns (z, certified)."""
+        # everything but the vertex itself depends only on the active set (which rows, which
+        # at a lower bound): its LU, the multipliers and their verdict are computed once per
+        # active set and kept (the same numbers as computing them anew: a pure cache)
+        key = np.sign(lam).tobytes()
+        entry = self._polish_cache.get(key, _MISSING)
+        if entry is _MISSING:
+            entry = self._active_set(lam)
+            if len(self._polish_cache) >= _POLISH_CACHE:
+                self._polish_cache.clear()
+            self._polish_cache[key] = entry
+        if entry is None:  # not a vertex, or a singular active set (degenerate vertex)
+            return z, False
+        zp = self._vertex(entry)
+        if zp is None:
+            return z, False
+        ok, unique = entry[5], entry[6]
+        self.last_unique = unique
+        self._guess = entry if ok and unique and self.reuse_vertex else None
+        return zp, ok
+
+    def _vertex(self, entry: tuple[Any, ...]) -> Array | None:
+        """The vertex of an active set (:meth:`_active_set`) for the current right-hand
+        side, or None if it is not feasible to 1e-12 (relative)."""
+        act, low_pos, low_idx, lu, piv = entry[:5]
+        b = self._bu[act]
+        if low_pos is not None:
+            b[low_pos] = self._lower[low_idx]
+        zp, _info = _dgetrs(lu, piv, b)
+        tol = 1e-12 * (1.0 + max(map(abs, b.tolist())))  # = abs(b).max(), in floats
+        # rows G z <= h, then the finite simple bounds (the infinite ones cannot be violated)
+        w = self.G @ zp
+        np.subtract(w, self._h_rows, out=w)
+        if _max_reduce(w) > tol:
+            return None
+        if self._bounds_f:  # few finite bounds: plain floats (the same IEEE operations)
+            zl = zp.tolist()
+            for i, lo, hi in self._bounds_f:
+                if zl[i] - hi > tol or lo - zl[i] > tol:
+                    return None
+        return np.asarray(zp, dtype=float)
+
+    def _active_set(self, lam: Array) -> tuple[Any, ...] | None:
+        """The part of :meth:`_polish` fixed by the active set of DAQP's multipliers ``lam``:
+        (rows, positions and rows at a lower bound, LU and pivots of G_act, certified,
+        unique), or None when the set is not a vertex or is singular."""
         act = lam.nonzero()[0]
         if act.size != self._nb:
-            return z, False
+            return None
         Ga = self._Gfull[act]
-        b = self._bu[act]
         low = lam[act] < 0  # active at a lower bound (lam < 0 in DAQP's convention)
-        if low.any():
-            b[low] = self._lower[act[low]]
         lu, piv, info = _dgetrf(Ga)  # LAPACK directly, one LU for both systems
-        if info != 0:  # singular active set (degenerate vertex)
-            return z, False
-        zp, info = _dgetrs(lu, piv, b)
-        tol = 1e-12 * (1.0 + abs(b).max())
-        if (self._Gfull @ zp - self._bu).max() > tol or (self._lower_nb - zp).max() > tol:
-            return z, False
+        if info != 0:
+            return None
         mu, info = _dgetrs(lu, piv, self._negc, trans=1)  # G_act^T mu = -c
         # signs of optimality: mu >= 0 on upper bounds, <= 0 on lower bounds; strictly
         # complementary (every active multiplier away from 0): the unique minimizer
         ms = float((mu * np.where(low, -1.0, 1.0)).min())
-        ok = ms >= -1e-10
-        self.last_unique = ms > 1e-9
-        return np.asarray(zp, dtype=float), ok
+        low_pos = np.flatnonzero(low) if low.any() else None
+        low_idx = act[low] if low.any() else None
+        return act, low_pos, low_idx, lu, piv, ms >= -1e-10, ms > 1e-9
 
     def solve_cold(self, h: Array) -> tuple[Array, int]:
         """The same LP solved from scratch by HiGHS: the confirmation of a fast solver's
@@ -250,7 +380,7 @@ class StepLP:
             raise SolverError(f"{self.solver} failed (exit flag {flag}) on: {what}")
 
 
-class StepQP:
+class StepQP(InPlaceViews):
     r"""A strictly convex QP with fixed Hessian and constraint matrix, solved per step for a
     new linear term and right-hand side:
 
@@ -264,11 +394,14 @@ class StepQP:
     to the solver's tolerance. DAQP keeps one workspace (warm start from the last active set,
     which cannot change a unique minimizer); a failure is retried cold once."""
 
+    _unpicklable = ("_model",)
+
     def __init__(self, H: Array, G: Array) -> None:
         self.H = np.ascontiguousarray(H, dtype=float)
         self.G = np.ascontiguousarray(G, dtype=float)
         self._lower = np.full(self.G.shape[0], -_BIG)
         self._model: daqp.Model | None = None
+        self._views = {}  # none; the DAQP model is rebuilt in a copy
 
     def _setup(self, f: Array, h: Array) -> daqp.Model:
         model = daqp.Model()
@@ -328,7 +461,10 @@ class InputSet:
         """u itself when it is in U, else its projection (box) or scaling (polytope)."""
         if self._box is not None:
             vals = u.tolist()  # plain floats: far cheaper than numpy for a few inputs
-            if all(a <= v <= b for v, (a, b) in zip(vals, self._bounds, strict=True)):
+            for v, (a, b) in zip(vals, self._bounds, strict=True):
+                if not a <= v <= b:
+                    break
+            else:
                 return u
             return np.array(
                 [min(max(v, a), b) for v, (a, b) in zip(vals, self._bounds, strict=True)]

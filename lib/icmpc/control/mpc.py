@@ -2,10 +2,11 @@ r"""Model predictive control of the tracking error, eqs. (2.5)–(2.11) (MPC1 an
 
 from __future__ import annotations
 
+import ctypes
 import functools
 import math
 import time
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from typing import Any, Literal
 
 import daqp
@@ -25,10 +26,11 @@ from .._check import (
 )
 from .._lp import solve_lp
 from ..errors import DimensionError, InfeasibleError, SolverError
-from ..models import TrackingModel, tracking_error_prediction
+from ..models import TrackingModel
 from ..polytope import Polytope
 from ..references import RefSamples
-from .base import DEFAULT_QP_SOLVER, InputSet, MPCResult, check_state
+from ._condense import TrackingCondenser
+from .base import DEFAULT_QP_SOLVER, InputSet, MPCResult, check_state, fast_result
 
 __all__ = [
     "MPC",
@@ -253,27 +255,47 @@ class MPC:
         Qbar[-1] = P_
         self._Qdiag = Qbar  # block diagonal of Q-bar
         self._Rbar = np.kron(np.eye(self.N), R_)
+        self._Qdiag2, self._Rbar2 = 2.0 * Qbar, 2.0 * self._Rbar  # exact: see control
         self._Nn, self._Nm = Nn, Nm
+        # the hot path: the world-frame prediction in one gather-scatter, and DAQP called
+        # directly (with the same data qpsolvers would give it) for an input-box QP
+        self._condenser = TrackingCondenser(self.N, self.dt)
+        self._daqp_direct = solver == "daqp"
+        self._A0 = np.zeros((0, Nm))
+        self._sense = np.zeros(Nm, dtype=ctypes.c_int)
 
     def window(self, ref: RefSamples) -> tuple[Array, Array, Array]:
         """(theta_r, v_r, u_r) over the horizon from ``ref`` (samples k, k+1, ...)."""
         if ref.t.shape[0] < 1:
             raise DimensionError("MPC.control needs at least one reference sample")
+        N = self.N
+        ur = np.empty((N, 2))
         if self.prediction == "frozen":
-            idx = np.zeros(self.N, dtype=int)
+            th, vr = np.full(N, ref.theta[0]), np.full(N, ref.v[0])
+            ur[:, 1] = ref.omega[0]
         else:
-            if ref.t.shape[0] < self.N:
+            if ref.t.shape[0] < N:
                 raise DimensionError(
-                    f"MPC2 needs {self.N} reference samples (the horizon), got {ref.t.shape[0]}"
+                    f"MPC2 needs {N} reference samples (the horizon), got {ref.t.shape[0]}"
                 )
-            idx = np.arange(self.N)
-        return ref.theta[idx], ref.v[idx], np.column_stack([ref.v[idx], ref.omega[idx]])
+            th, vr = ref.theta[:N].copy(), ref.v[:N].copy()
+            ur[:, 1] = ref.omega[:N]
+        ur[:, 0] = vr
+        return th, vr, ur
 
     def control(self, pose: ArrayLike, ref: RefSamples, step: int | None = None) -> MPCResult:
         """Input (v, omega) for the robot pose (x, y, theta), given the reference samples
         from the current step on (at least N of them for MPC2)."""
         t0 = time.perf_counter()
-        xi = finite_vector("MPC.control", "pose (x, y, theta)", pose, 3)
+        if (
+            type(pose) is np.ndarray
+            and pose.dtype == np.float64
+            and pose.shape == (3,)
+            and math.isfinite(float(np.add.reduce(pose)))
+        ):
+            xi = pose  # the hot path: read only
+        else:
+            xi = finite_vector("MPC.control", "pose (x, y, theta)", pose, 3)
         if not isinstance(ref, RefSamples):
             raise DimensionError(
                 f"MPC.control: ref must be RefSamples (from Reference.sample), got "
@@ -286,16 +308,21 @@ class MPC:
         th, vr, ur = self.window(ref)
         if self.frame == "world":
             e0 = np.array([dx, dy, dth])
-            Phi, Gam = tracking_error_prediction(th, vr, self.dt)
+            # = tracking_error_prediction(th, vr, self.dt), bit for bit
+            S, Gam = self._condenser(th, vr)
+            Phi = self._condenser.phi(S)
         else:
             c, s = math.cos(xi[2]), math.sin(xi[2])
             e0 = np.array([c * dx + s * dy, -s * dx + c * dy, dth])
             Phi, Gam = condense_loop(*robot_frame_model(vr, ur[:, 1], self.dt))
         n, N, m = self.n, self.N, self.m
-        QG = np.matmul(self._Qdiag, Gam.reshape(N, n, -1)).reshape(self._Nn, -1)
-        H = 2.0 * (Gam.T @ QG + self._Rbar)
+        # 2 (Gamma^T Q Gamma + R) and 2 Gamma^T Q Phi e0 with the 2 folded into Q and R:
+        # scaling by 2 is exact in floating point, so these are the same numbers
+        QG2 = np.matmul(self._Qdiag2, Gam.reshape(N, n, -1)).reshape(self._Nn, -1)
+        H = Gam.T @ QG2
+        H += self._Rbar2
         pe = Phi @ e0
-        f = 2.0 * (QG.T @ pe)
+        f = QG2.T @ pe
         lb = (self.u_min - ur).reshape(-1)
         ub = (self.u_max - ur).reshape(-1)
         G = h = None
@@ -315,9 +342,17 @@ class MPC:
                 lb = np.concatenate([lb, [0.0]])
                 ub = np.concatenate([ub, [np.inf]])
         try:
-            z = qpsolvers.solve_qp(
-                H, f, G, h, lb=lb, ub=ub, solver=self.solver, **self.solver_options
-            )
+            if self._daqp_direct and G is None:
+                # what qpsolvers' DAQP interface passes for a box-only QP (the bounds as
+                # DAQP's simple bounds), without its per-call checks and copies
+                x_, _, flag, _ = daqp.solve(
+                    H, f, self._A0, ub, lb, self._sense, primal_start=None, **self.solver_options
+                )
+                z = x_ if flag > 0 else None
+            else:
+                z = qpsolvers.solve_qp(
+                    H, f, G, h, lb=lb, ub=ub, solver=self.solver, **self.solver_options
+                )
         except Exception as e:  # backend errors, re-raised with the step
             where = "" if step is None else f" at step {step}"
             raise SolverError(f"MPC{where}: QP solver {self.solver!r} failed: {e}") from e
@@ -328,7 +363,7 @@ class MPC:
                 f"cannot be met over the horizon from e0 = {np.array2string(e0, precision=4)} "
                 "with the input bounds (use soft_state=True, or freeze the reference)"
             )
-        if not np.all(np.isfinite(z)):
+        if not np.isfinite(z).all():
             where = "" if step is None else f" at step {step}"
             raise SolverError(
                 f"MPC{where}: QP solver {self.solver!r} returned a non-finite solution; check "
@@ -338,8 +373,13 @@ class MPC:
         Qpe = np.matmul(self._Qdiag, pe.reshape(N, n, 1)).reshape(-1)
         cost = float(du @ (0.5 * (H[: self._Nm, : self._Nm] @ du) + f[: self._Nm]) + pe @ Qpe)
         u = ur[0] + du[:m]
-        return MPCResult(
-            u=u, solve_time=time.perf_counter() - t0, cost=cost, u_plan=du.reshape(N, m)
+        return fast_result(
+            MPCResult,
+            u=u,
+            status="optimal",
+            solve_time=time.perf_counter() - t0,
+            cost=cost,
+            u_plan=du.reshape(N, m),
         )
 
 
@@ -358,6 +398,19 @@ class _CondensedQP:
     J0: Array
     Gn: Array  # G with rows normalized (phase 1)
     row_norm: Array
+    lower: Array  # -inf (as DAQP's large number) for every row: one-sided constraints
+    #: DAQP's workspace, set up on the first solve (H and G never change; per step only f and
+    #: the bounds): not copied with the QP (a C object), set up again in a copy
+    workspace: list[Any] = field(default_factory=list, compare=False)
+
+    def __getstate__(self) -> dict[str, Any]:
+        state = dict(self.__dict__)
+        state["workspace"] = []
+        return state
+
+    def __setstate__(self, state: dict[str, Any]) -> None:
+        for k, v in state.items():
+            object.__setattr__(self, k, v)
 
 
 class _ConstrainedMPC:
@@ -399,6 +452,7 @@ class _ConstrainedMPC:
         Fu, gu, _ = self.U._normalized
         self.inputs = InputSet(Fu, gu)
         self._Fx, self._gx, self._Fu, self._gu = Fx, gx, Fu, gu
+        self._gx_tol = gx * (1 + 1e-9) + 1e-12  # x outside X beyond this: refused
         self._terminal = None if terminal is None else terminal.minimal()._normalized[:2]
         # the parts of the QP that do not depend on the prediction model
         self._Qbar0 = np.kron(np.eye(self.N), Q_)
@@ -441,6 +495,7 @@ class _ConstrainedMPC:
             J0=Phi.T @ Qbar @ Phi + self.Q,
             Gn=G / nr[:, None],
             row_norm=nr,
+            lower=np.full(G.shape[0], -1e30),
         )
 
     def _phase1(self, qp: _CondensedQP, x: Array) -> tuple[float, Array]:
@@ -464,13 +519,35 @@ class _ConstrainedMPC:
             return False
         return self._phase1(qp, x)[0] <= tol
 
+    @staticmethod
+    def _qp_solve(qp: _CondensedQP, f: Array, h: Array) -> tuple[Array, float | None, int]:
+        """DAQP on the QP's workspace (warm-started from the last active set; the minimizer
+        of this strictly convex QP is unique, so the start changes the path, not the point,
+        up to the solver's tolerance); a failure is retried cold once."""
+        for attempt in range(2):
+            if not qp.workspace or attempt == 1:
+                model = daqp.Model()
+                model.settings = {"primal_tol": 1e-10}
+                ok, _ = model.setup(qp.H, f, qp.G, h, qp.lower)
+                if ok < 0:  # e.g. infeasible already at the set-up: the phase-1 LP decides
+                    qp.workspace.clear()
+                    return np.zeros(qp.H.shape[0]), None, int(ok)
+                qp.workspace[:] = [model]
+            else:
+                model = qp.workspace[0]
+                model.update(f=f, bupper=h)
+            z, fval, flag, _ = model.solve()
+            if int(flag) in (1, 2):  # fval = z'Hz/2 + f'z
+                return np.asarray(z, dtype=float), float(fval), int(flag)
+        return np.asarray(z, dtype=float), None, int(flag)
+
     def _solve(self, qp: _CondensedQP, x: Array, t0: float) -> MPCResult:
         who = self._who
-        if np.any(self._Fx @ x > self._gx * (1 + 1e-9) + 1e-12):
+        if (self._Fx @ x > self._gx_tol).any():
             raise InfeasibleError(f"{who}: x = {np.array2string(x, precision=4)} is outside X")
         h = qp.h0 + qp.E @ x
         f = qp.F @ x
-        z, _, flag, _ = daqp.solve(qp.H, f, qp.G, h, primal_tol=1e-10)
+        z, fval, flag = self._qp_solve(qp, f, h)
         status = "optimal"
         if int(flag) not in (1, 2):
             t_feas, z_feas = self._phase1(qp, x)
@@ -486,11 +563,19 @@ class _ConstrainedMPC:
             )
             if int(flag) not in (1, 2):
                 z, status = z_feas, "feasible"
-        z = np.asarray(z, dtype=float)
+            z = np.asarray(z, dtype=float)
+            fval = float(z @ (0.5 * (qp.H @ z) + f))
+        if fval is None:
+            fval = float(z @ (0.5 * (qp.H @ z) + f))
         u = self.inputs.admissible(z[: self.m].copy())
-        cost = float(0.5 * z @ qp.H @ z + f @ z + x @ qp.J0 @ x)
-        return MPCResult(
-            u=u, status=status, solve_time=time.perf_counter() - t0, cost=cost, u_plan=z
+        cost = fval + float(x @ (qp.J0 @ x))
+        return fast_result(
+            MPCResult,
+            u=u,
+            status=status,
+            solve_time=time.perf_counter() - t0,
+            cost=cost,
+            u_plan=z,
         )
 
 

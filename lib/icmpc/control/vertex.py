@@ -14,12 +14,14 @@ from ..polytope import Polytope
 from ..sets import MatrixOrVertices, _disturbance, _system, _tightened
 from .base import (
     DEFAULT_LP_SOLVER,
+    InPlaceViews,
     InputSet,
     MinkowskiResult,
     StepLP,
     StepQP,
     VertexResult,
     check_state,
+    fast_result,
 )
 
 __all__ = ["MinkowskiControl", "VertexControl"]
@@ -180,10 +182,17 @@ class VertexControl:
             raise _outside(x_, gam, "C_N")
         s = self.region(x_)
         u = np.zeros(self.m) if s < 0 else self.inputs.admissible(self._K[s] @ x_)
-        return VertexResult(u=u, solve_time=time.perf_counter() - t0, gauge=gam, region=s)
+        return fast_result(
+            VertexResult,
+            u=u,
+            status="optimal",
+            solve_time=time.perf_counter() - t0,
+            gauge=gam,
+            region=s,
+        )
 
 
-class MinkowskiControl:
+class MinkowskiControl(InPlaceViews):
     r"""Minkowski-norm minimization control (Appendix C), nominal (C.1) and robust (C.2):
 
     .. math::
@@ -246,6 +255,9 @@ class MinkowskiControl:
         self._Fg = F / g[:, None]
         Fu, gu, _ = U.minimal()._normalized
         self._gu = gu
+        self._h = np.concatenate([np.zeros(self._FA.shape[0]), gu])
+        self._h_var = self._h[: self._FA.shape[0]]
+        self._views = {"_h_var": ("_h", slice(0, self._FA.shape[0]))}
         G = np.vstack(
             [np.hstack([Ft @ Bi, -g[:, None]]) for Bi in Bs]
             + [np.hstack([Fu, np.zeros((Fu.shape[0], 1))])]
@@ -277,7 +289,11 @@ class MinkowskiControl:
         gam = max(0.0, float(np.max(self._Fg @ x_)))
         if gam > 1 + self.tol:
             raise _outside(x_, gam, "the set C")
-        h = np.concatenate([-(self._FA @ x_) - self._margin, self._gu])
+        h = self._h  # [-(F A x) - margins; g_u], filled in place (read only until next step)
+        hv = self._h_var
+        np.matmul(self._FA, x_, out=hv)
+        np.negative(hv, out=hv)
+        np.subtract(hv, self._margin, out=hv)
         z, _, flag = self._lp.solve(h)
         if flag != 1:  # the message is only formatted on failure (it costs more than the LP)
             self._lp.require(flag, f"Minkowski control LP (C.1/C.2) at x = {x_}")
@@ -293,4 +309,6 @@ class MinkowskiControl:
                 if ft == 1 and np.max(np.abs(zt[: self.m])) > np.max(np.abs(u)) + 1e-12:
                     u = zt[: self.m]
         u = self.inputs.admissible(np.array(u, dtype=float))
-        return MinkowskiResult(u=u, solve_time=time.perf_counter() - t0, gauge=lam)
+        return fast_result(
+            MinkowskiResult, u=u, status="optimal", solve_time=time.perf_counter() - t0, gauge=lam
+        )
