@@ -70,6 +70,10 @@ def main() -> int:
     r0 = table["in-process"]["median_loops_per_s"] / base
     print(f"\n2 workers / 1 worker: {r2:.2f}x   in-process / 1 worker: {r0:.2f}x")
     print("identical results in every run: yes")
+    print(
+        "(a Dask run includes starting its LocalCluster and, in each worker, building each "
+        "task's vertex control once: fixed costs that larger grids amortize)"
+    )
     out_file = ROOT / "benchmarks" / "results" / "sweep.json"
     out_file.write_text(
         json.dumps(
