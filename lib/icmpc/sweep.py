@@ -17,6 +17,7 @@ from __future__ import annotations
 import itertools
 import logging
 import os
+import socket
 import sys
 import time
 from collections.abc import Callable, Sequence
@@ -27,10 +28,28 @@ from numpy.typing import ArrayLike, NDArray
 
 from .errors import DimensionError, SolverError
 
-__all__ = ["run_sweep"]
+__all__ = ["check_scheduler", "run_sweep"]
 
 Array = NDArray[np.float64]
 Task = Callable[[Array], dict[str, Any]]
+
+
+def check_scheduler(address: str, timeout: float = 3.0) -> None:
+    """Fail fast (before any long computation) when the scheduler at ``address``
+    (``tcp://host:port``) does not accept connections: a SolverError of one line."""
+    from urllib.parse import urlsplit
+
+    parts = urlsplit(address if "://" in address else f"tcp://{address}")
+    if parts.scheme not in ("tcp", "tls") or parts.hostname is None or parts.port is None:
+        return  # another transport (ws, ucx, inproc): left to Dask's own client
+    try:
+        with socket.create_connection((parts.hostname, parts.port), timeout=timeout):
+            pass
+    except OSError as e:
+        raise SolverError(
+            f"run_sweep: could not reach {address}: {e} (start the scheduler with `dask "
+            "scheduler`, or leave the address empty for a local cluster)"
+        ) from e
 
 
 def _run_chunk(task: Task, starts: Array) -> list[dict[str, Any]]:

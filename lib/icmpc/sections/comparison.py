@@ -50,7 +50,7 @@ from ..study import (
     summarize,
     time_stats,
 )
-from ..sweep import run_sweep
+from ..sweep import check_scheduler, run_sweep
 from .common import (
     ParameterError,
     SectionResult,
@@ -224,6 +224,8 @@ def _original(
 
 def run(params: dict[str, Any], out_dir: str | Path = ".") -> SectionResult:
     q = validate(params)
+    if q["scheduler"]:
+        check_scheduler(q["scheduler"])  # before the designs, not after them
     cs = cases(q)
     by_name = {c.name: c for c in cs}
     # the maps: every (case, controller, start) on the cluster, results in row order
