@@ -457,6 +457,12 @@ def study_claims(study: dict[str, Any], timing: dict[str, Any]) -> str:
             + rf": the median MPC1 step takes ${fmt(lo)}$ to ${fmt(hi)}$ times as long as the IC "
             "step (medians over every step of the grid's closed loops, measured in the same "
             "sweep; the table gives the 99th percentiles too)."
+            + (
+                " On the figure eight the MPC step includes condensing the prediction of the "
+                "current reference window (a new model at every step), the larger part of its time."
+                if "figure_eight" in ratios
+                else ""
+            )
         )
     # cost from the common start
     words = []

@@ -6,7 +6,7 @@ import ctypes
 import functools
 import math
 import time
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from typing import Any, Literal
 
 import daqp
@@ -30,7 +30,14 @@ from ..models import TrackingModel
 from ..polytope import Polytope
 from ..references import RefSamples
 from ._condense import TrackingCondenser
-from .base import DEFAULT_QP_SOLVER, InputSet, MPCResult, check_state, fast_result
+from .base import (
+    DEFAULT_QP_SOLVER,
+    InPlaceViews,
+    InputSet,
+    MPCResult,
+    check_state,
+    fast_result,
+)
 
 __all__ = [
     "MPC",
@@ -399,24 +406,16 @@ class _CondensedQP:
     Gn: Array  # G with rows normalized (phase 1)
     row_norm: Array
     lower: Array  # -inf (as DAQP's large number) for every row: one-sided constraints
-    #: DAQP's workspace, set up on the first solve (H and G never change; per step only f and
-    #: the bounds): not copied with the QP (a C object), set up again in a copy
-    workspace: list[Any] = field(default_factory=list, compare=False)
-
-    def __getstate__(self) -> dict[str, Any]:
-        state = dict(self.__dict__)
-        state["workspace"] = []
-        return state
-
-    def __setstate__(self, state: dict[str, Any]) -> None:
-        for k, v in state.items():
-            object.__setattr__(self, k, v)
 
 
-class _ConstrainedMPC:
+class _ConstrainedMPC(InPlaceViews):
     """What :class:`LinearMPC` and :class:`TrackingMPC` share: validation of the weights and
     sets, the condensing of a model stack (A_t, B_t) with its constraints, and the solve with
-    its phase-1 confirmation."""
+    its phase-1 confirmation. One DAQP workspace (a C object: set up again in a copy) is
+    kept across steps: per step only f and the bounds change, or, when the prediction model
+    changes (MPC2 on the figure eight), H and G too, warm-started from the last active set."""
+
+    _unpicklable = ("_ws",)
 
     def _setup(
         self,
@@ -445,6 +444,8 @@ class _ConstrainedMPC:
             if not isinstance(S, Polytope) or S.dim != d:
                 raise DimensionError(f"{who}: {name} must be a Polytope in R^{d}")
         self._who = who
+        self._views = {}
+        self._ws: list[Any] | None = None  # [DAQP model, the QP it holds]
         self.n, self.m, self.N = n, m, int(N)
         self.Q, self.R = Q_, R_
         self.X, self.U, self.terminal = X.minimal(), U.minimal(), terminal
@@ -519,23 +520,29 @@ class _ConstrainedMPC:
             return False
         return self._phase1(qp, x)[0] <= tol
 
-    @staticmethod
-    def _qp_solve(qp: _CondensedQP, f: Array, h: Array) -> tuple[Array, float | None, int]:
-        """DAQP on the QP's workspace (warm-started from the last active set; the minimizer
+    def _qp_solve(self, qp: _CondensedQP, f: Array, h: Array) -> tuple[Array, float | None, int]:
+        """DAQP on the kept workspace (warm-started from the last active set; the minimizer
         of this strictly convex QP is unique, so the start changes the path, not the point,
         up to the solver's tolerance); a failure is retried cold once."""
         for attempt in range(2):
-            if not qp.workspace or attempt == 1:
+            ws, model = self._ws, None
+            if ws is not None and attempt == 0:
+                model = ws[0]
+                if ws[1] is qp:  # the same QP: only f and the bounds
+                    ok = model.update(f=f, bupper=h)
+                else:  # another prediction model, the same shapes
+                    ok = model.update(H=qp.H, f=f, A=qp.G, bupper=h)
+                    ws[1] = qp
+                if ok < 0:
+                    model = None
+            if model is None:
                 model = daqp.Model()
                 model.settings = {"primal_tol": 1e-10}
                 ok, _ = model.setup(qp.H, f, qp.G, h, qp.lower)
                 if ok < 0:  # e.g. infeasible already at the set-up: the phase-1 LP decides
-                    qp.workspace.clear()
+                    self._ws = None
                     return np.zeros(qp.H.shape[0]), None, int(ok)
-                qp.workspace[:] = [model]
-            else:
-                model = qp.workspace[0]
-                model.update(f=f, bupper=h)
+                self._ws = [model, qp]
             z, fval, flag, _ = model.solve()
             if int(flag) in (1, 2):  # fval = z'Hz/2 + f'z
                 return np.asarray(z, dtype=float), float(fval), int(flag)
