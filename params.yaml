@@ -58,7 +58,7 @@ comparison:        # the fair IC-versus-MPC study (issue 8): IC, MPC1 and MPC2 o
                    # sets, weights, N and starts (the tracking IC's design for each reference)
   N: 20            # steps of the IC's C_N and the MPC horizon
   steps: 150       # closed-loop steps per start
-  grid: 9          # grid points per axis of each region-of-attraction slice (raise for finer maps)
+  grid: 10         # cells per axis of each region-of-attraction slice (raise for finer maps)
   converge_tol: 0.01         # converged: final |e| <= this, with no constraint violated
   directions: 150
   Q: [1.0, 1.0, 0.5]

@@ -325,7 +325,7 @@ def _metrics(cost_ic: float, cost_mpc: float) -> tuple[dict, dict]:
     return m, cmp_
 
 
-def _loop(conv: float, viol: float, cost: float) -> dict:
+def _loop(conv: float, viol: float, cost: float, viol_in: int = 0) -> dict:
     return {
         "grid": {
             "share_converged": conv,
@@ -335,26 +335,49 @@ def _loop(conv: float, viol: float, cost: float) -> dict:
             "worst_margin": -0.01 if viol else 0.0,
         },
         "single": {"tracking_cost": cost, "settling_time": 3.0},
+        "in_cn": {"starts": 40, "converged": 40 - viol_in, "infeasible": 0, "violated": viol_in},
     }
 
 
-def _study(ic_viol: float = 0.0, mpc_viol: float = 0.05, eight_mpc2: float = 1.2) -> dict:
-    """A synthetic study: MPC converges from more starts and violates on the line; MPC2 is
-    worse than MPC1 on the figure eight."""
+def _pair(median: float) -> dict:
+    return {
+        "starts": 40,
+        "median_ratio": median,
+        "min_ratio": median - 0.02,
+        "max_ratio": median + 0.02,
+        "share_lower": 0.1,
+        "share_within": 0.8,
+        "share_higher": 0.1,
+    }
+
+
+def _study(
+    ic_viol: float = 0.0,
+    mpc_viol: float = 0.05,
+    eight_mpc1_over_mpc2: float = 0.9,
+    viol_in: int = 0,
+) -> dict:
+    """A synthetic study: MPC converges from more starts and violates on the line (from
+    starts outside the IC's C_N unless ``viol_in``); on the figure eight MPC1's cost over
+    MPC2's has the given median."""
     out = {}
     for case in ("line", "circle", "figure_eight", "seed"):
+        v = mpc_viol if case == "line" else 0.0
         e = {
             "share_in_cn": 0.4,
+            "ic_converges_exactly_in_cn": True,
             "ic": _loop(0.4, ic_viol, 1.0),
-            "mpc1": _loop(0.6 if case != "seed" else 0.4, mpc_viol if case == "line" else 0.0, 1.0),
+            "mpc1": _loop(0.6 if case != "seed" else 0.4, v, 1.0, viol_in if v else 0),
+            "ic_vs_mpc1": _pair(1.0 if case != "figure_eight" else 1.05),
         }
         if case != "seed":
-            e["mpc2"] = _loop(
-                0.6,
-                mpc_viol if case == "line" else 0.0,
-                eight_mpc2 if case == "figure_eight" else 1.0,
-            )
+            e["mpc2"] = _loop(0.6, v, 1.0)
             e["mpc2_same_outcomes_as_mpc1"] = case != "figure_eight"
+            e["mpc1_vs_mpc2"] = (
+                _pair(eight_mpc1_over_mpc2)
+                if case == "figure_eight"
+                else {**_pair(1.0), "min_ratio": 1.0, "max_ratio": 1.0}
+            )
         out[case] = e
     return out
 
@@ -382,18 +405,27 @@ def test_conclusion_follows_the_numbers():
 
 def test_study_claims_follow_the_numbers():
     text = report.study_claims(_study(), TIMING)
-    assert "\\emph{IC is safer.} The claim holds on these numbers" in text
-    assert "violated a constraint from $5\\,\\%$ of the line's starts" in text
+    assert "\\emph{IC is safer.} The claim holds only in part" in text
+    assert "violated a constraint from $5\\,\\%$ of the line's starts, none of them inside" in text
+    assert "every MPC converged from each of those starts too" in text
     assert "MPC1 converges from more grid starts than IC on line, circle, figure eight" in text
     assert "the same share on seed (2-D)" in text
     assert "IC saves computation.} The claim holds" in text
+    assert "on the figure eight, higher (median ratio $1.05$ over the $40$ starts" in text
     assert "MPC1 is better than MPC2.} On the same references the claim holds" in text
     assert "On the line and the circle they are the same controller" in text
-    # the other way round, the words change with the numbers
-    text = report.study_claims(_study(ic_viol=0.1, mpc_viol=0.0, eight_mpc2=0.9), TIMING)
+    # the words change with the numbers
+    text = report.study_claims(_study(viol_in=3), TIMING)
+    assert "holds on these numbers, also from the starts that both accept" in text
+    assert "$3$ of them inside the IC's $C_N$" in text
+    text = report.study_claims(_study(ic_viol=0.1, mpc_viol=0.0, eight_mpc1_over_mpc2=1.1), TIMING)
     assert "does not hold: an IC closed loop violated a constraint" in text
     assert "Neither MPC violated a constraint" in text
-    assert "the claim does not hold" in text and "MPC2 lower" in text
+    assert "MPC2.} On the same references the claim does not hold" in text
+    text = report.study_claims(_study(mpc_viol=0.0, eight_mpc1_over_mpc2=1.0), TIMING)
+    assert "holds only in the weak sense" in text
+    assert "the claim does not hold: MPC1's cost against MPC2's is on the figure eight, " in text
+    assert "practically equal" in text
     slow = {c: {"ic": {"median_us": 50.0}, "mpc1": {"median_us": 40.0}} for c in TIMING}
     assert "IC saves computation.} The claim does not hold" in report.study_claims(_study(), slow)
     table = report.study_table(_study(), TIMING)

@@ -225,3 +225,20 @@ def test_tracking_mpc_feasible_set_is_the_members_cn(eight):
     assert 20 < np.sum(gams[keep] <= 1) < keep.sum() - 20  # both kinds
     for x, gam in zip(pts[keep], gams[keep], strict=True):
         assert mpc.is_feasible(x, win) == (gam <= 1), (x, gam)
+
+
+def test_grid_starts_avoid_the_boundary_and_are_counted_once(cases):
+    """Cell centres: no start on the boundary of X (one step from leaving it, and outside
+    every inner C_N); with an odd grid the e2 axis is in both slices and counted once."""
+    from icmpc.study import unique_starts
+
+    for c in cases:
+        for grid in (3, 4):
+            starts = grid_starts(c, grid)
+            E = np.vstack(list(starts.values()))
+            Fx, gx, _ = c.X._normalized
+            assert np.all(E @ Fx.T < gx * (1 - 1e-3)), c.name
+            u = unique_starts(starts)
+            assert len(np.unique(E[u], axis=0)) == len(u)
+            dup = 0 if c.X.dim == 2 or grid % 2 == 0 else grid
+            assert len(u) == len(E) - dup, (c.name, grid)

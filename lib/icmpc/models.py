@@ -471,8 +471,10 @@ class TrackingModel:
     def member(self, omega: ArrayLike, sigma: ArrayLike) -> tuple[Array, Array]:
         r"""The model's (A, B) at the parameters (omega, sigma) (1-D arrays of equal length,
         or scalars): stacks of shape (K, 3, 3) and (K, 3, 2). At
-        :math:`\omega = \omega_r`, :math:`\sigma = v_r` this is the linearization at
-        e = 0, u = 0, the prediction model of :class:`~icmpc.control.TrackingMPC`; inside the
+        :math:`\omega = \omega_r`, :math:`\sigma = v_r` it is the prediction model of
+        :class:`~icmpc.control.TrackingMPC`: the linearization at e = 0, u = 0 when
+        :math:`\omega_r = \bar\omega_r` (line, circle), otherwise off by
+        :math:`\Delta t^2 (\omega_r - \bar\omega_r) v_r / 2` in the (1, 3) entry. Inside the
         parameter box it is a convex combination of the corner systems (:meth:`weights`)."""
         return _lpv_matrices(omega, sigma, self.reference.omega_mid, self.dt)
 

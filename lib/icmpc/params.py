@@ -523,7 +523,9 @@ class Comparison(_TrackingDesign):
     original report's own set-up."""
 
     steps: int = pos_int(150, "closed-loop steps per start")
-    grid: int = pos_int(9, "grid points per axis of each region-of-attraction slice (>= 2)")
+    grid: int = pos_int(
+        10, "cells per axis of each region-of-attraction slice, one start at each centre (>= 2)"
+    )
     converge_tol: float = pos_float(0.01, "a loop converges when its final |e| is at most this")
     seed: SeedTask = _field(SeedTask(), "the seed's 2-D problem", "a mapping")
     original: OriginalSetup = _field(OriginalSetup(), "the original's set-up", "a mapping")

@@ -356,36 +356,49 @@ def study_table(study: dict[str, Any], timing: dict[str, Any]) -> str:
     )
 
 
-def _rel(a: float, b: float) -> float:
-    return abs(a - b) / max(abs(a), abs(b), 1e-300)
+def _cost_words(p: dict[str, Any], a: str, b: str) -> str:
+    """a against b on the starts from which both converge (:func:`icmpc.study.paired`)."""
+    if not p.get("starts"):
+        return f"no start from which both {a} and {b} converge"
+    med = float(p["median_ratio"])
+    word = "practically equal" if abs(med - 1) <= 0.01 else ("higher" if med > 1 else "lower")
+    return (
+        rf"{word} (median ratio ${fmt(med)}$ over the ${p['starts']}$ starts from which both "
+        rf"converge; within $1\,\%$ on ${_pct(p['share_within'])}$ of them, higher on "
+        rf"${_pct(p['share_higher'])}$, lower on ${_pct(p['share_lower'])}$)"
+    )
 
 
 def study_claims(study: dict[str, Any], timing: dict[str, Any]) -> str:
     """Which of the original's claims hold on the fair study's numbers, worded from them (no
-    number in it is typed)."""
+    number in it is typed). Verdicts rest on the grid of starts, compared start by start
+    where two controllers are compared, not on one start."""
     refs = [c for c in ("line", "circle", "figure_eight") if c in study]
     cases = [c for c in STUDY_CASES if c in study]
+    mpcs = {c: [k for k in ("mpc1", "mpc2") if k in study[c]] for c in cases}
     out = []
-    # safety: IC never violates, and converges from every start of its C_N on the grid
+    # safety: violations, and where they start (inside the IC's C_N: starts both accept)
     ic_viol = max(float(study[c]["ic"]["grid"]["share_violated"]) for c in cases)
-    ic_guar = all(
-        abs(float(study[c]["ic"]["grid"]["share_converged"]) - float(study[c]["share_in_cn"]))
-        < 1e-9
-        for c in refs
-    )
-    mpc_viol = {
-        c: max(
-            float(study[c][k]["grid"]["share_violated"]) for k in ("mpc1", "mpc2") if k in study[c]
-        )
-        for c in cases
-    }
-    bad = [c for c in cases if mpc_viol[c] > 0]
-    if ic_viol == 0 and bad:
-        verdict = "holds on these numbers"
-    elif ic_viol == 0:
-        verdict = "holds only in the weak sense that no closed loop of either violated a constraint"
-    else:
+    guarantee = all(bool(study[c].get("ic_converges_exactly_in_cn")) for c in cases)
+    viol = {c: max(float(study[c][k]["grid"]["share_violated"]) for k in mpcs[c]) for c in cases}
+    viol_in = sum(int(study[c][k]["in_cn"]["violated"]) for c in cases for k in mpcs[c])
+    bad = [c for c in cases if viol[c] > 0]
+    if ic_viol > 0:
         verdict = "does not hold: an IC closed loop violated a constraint"
+    elif viol_in > 0:
+        verdict = "holds on these numbers, also from the starts that both accept"
+    elif bad:
+        verdict = (
+            "holds only in part: from the starts inside the IC's $C_N$ no controller violated "
+            "a constraint; the MPCs did only from starts that IC refuses"
+        )
+    else:
+        verdict = "holds only in the weak sense that no closed loop of either violated a constraint"
+    accepted = all(
+        int(study[c][k]["in_cn"]["converged"]) == int(study[c][k]["in_cn"]["starts"])
+        for c in cases
+        for k in mpcs[c]
+    )
     out.append(
         "\\emph{IC is safer.} The claim "
         + verdict
@@ -396,17 +409,26 @@ def study_claims(study: dict[str, Any], timing: dict[str, Any]) -> str:
             else rf"IC violated a constraint from up to ${_pct(ic_viol)}$ of the starts"
         )
         + (
-            ", and on every reference IC converged from exactly the grid starts inside its "
-            "$C_N$ (its guarantee, on the nonlinear unicycle)"
-            if ic_guar
-            else ", but on some reference IC did not converge from every grid start in its $C_N$"
+            ", and on every task IC converged from exactly the grid starts inside its $C_N$ "
+            "(start by start; its guarantee, on the nonlinear unicycle)"
+            if guarantee
+            else ", but on some task the starts from which IC converged are not exactly those "
+            "inside its $C_N$"
+        )
+        + (
+            "; every MPC converged from each of those starts too"
+            if accepted
+            else "; some MPC did not converge from every one of those starts"
         )
         + ". "
         + (
-            "The MPCs, whose prediction is the nominal linearization, violated a constraint "
-            "from "
-            + ", ".join(rf"${_pct(mpc_viol[c])}$ of the {STUDY_CASES[c]}'s starts" for c in bad)
-            + "."
+            "The MPCs, whose prediction is nominal, violated a constraint from "
+            + ", ".join(rf"${_pct(viol[c])}$ of the {STUDY_CASES[c]}'s starts" for c in bad)
+            + (
+                ", none of them inside the IC's $C_N$."
+                if viol_in == 0
+                else rf", ${viol_in}$ of them inside the IC's $C_N$."
+            )
             if bad
             else "Neither MPC violated a constraint from any start."
         )
@@ -439,8 +461,9 @@ def study_claims(study: dict[str, Any], timing: dict[str, Any]) -> str:
             else ""
         )
         + ("; the same share on " + ", ".join(STUDY_CASES[c] for c in same) if same else "")
-        + ". Its feasible set is the nominal $C_N$ of one member of the model family, larger "
-        "than the IC's robust, inner-approximated $C_N$, which every MPC also accepts."
+        + ". The MPC's feasible set is the nominal $C_N$ of its prediction model (members of "
+        "the IC's model family, one per step of the horizon for MPC2), larger than the IC's "
+        "robust, inner-approximated $C_N$."
     )
     # computation: medians per step measured in the same sweep
     ratios = {}
@@ -459,72 +482,71 @@ def study_claims(study: dict[str, Any], timing: dict[str, Any]) -> str:
             "sweep; the table gives the 99th percentiles too)."
             + (
                 " On the figure eight the MPC step includes condensing the prediction of the "
-                "current reference window (a new model at every step), the larger part of its time."
+                "current reference window (a new model at every step)."
                 if "figure_eight" in ratios
                 else ""
             )
         )
-    # cost from the common start
-    words = []
-    for c in cases:
-        a = float(study[c]["ic"]["single"]["tracking_cost"])
-        b = float(study[c]["mpc1"]["single"]["tracking_cost"])
-        w = "practically equal" if _rel(a, b) < 0.01 else ("higher" if a > b else "lower")
-        words.append(rf"{w} on the {STUDY_CASES[c]} (${fmt(a / b)}$ times)")
+    # cost, start by start on the starts both converge from
     out.append(
-        "\\emph{Tracking cost.} From the common start, the IC's cost relative to MPC1's is "
-        + "; ".join(words)
+        "\\emph{Tracking cost.} Against MPC1, the IC's cost is "
+        + "; ".join(
+            f"on the {STUDY_CASES[c]}, " + _cost_words(study[c]["ic_vs_mpc1"], "IC", "MPC1")
+            for c in cases
+        )
         + "."
     )
     # MPC1 against MPC2 on the same reference
-    eq = [c for c in refs if study[c].get("mpc2_same_outcomes_as_mpc1")]
+    same_ctrl = [c for c in refs if study[c].get("mpc2_same_outcomes_as_mpc1")]
     tv = [
         c
         for c in refs
-        if _rel(
-            float(study[c]["mpc1"]["single"]["tracking_cost"]),
-            float(study[c]["mpc2"]["single"]["tracking_cost"]),
+        if study[c].get("mpc1_vs_mpc2", {}).get("starts")
+        and (
+            abs(float(study[c]["mpc1_vs_mpc2"]["min_ratio"]) - 1) > 1e-9
+            or abs(float(study[c]["mpc1_vs_mpc2"]["max_ratio"]) - 1) > 1e-9
+            or not study[c].get("mpc2_same_outcomes_as_mpc1")
         )
-        > 1e-9
     ]
-    parts = []
-    for c in tv:
-        a = float(study[c]["mpc1"]["single"]["tracking_cost"])
-        b = float(study[c]["mpc2"]["single"]["tracking_cost"])
-        parts.append(
-            rf"on the {STUDY_CASES[c]} MPC1's cost is ${fmt(a)}$ against MPC2's ${fmt(b)}$ ("
+    better1 = [c for c in tv if float(study[c]["mpc1_vs_mpc2"]["median_ratio"]) < 0.99]
+    worse1 = [c for c in tv if float(study[c]["mpc1_vs_mpc2"]["median_ratio"]) > 1.01]
+    if not tv:
+        v = "The two never differ here."
+    else:
+        v = (
+            "On the same references the claim "
             + (
-                "practically the same"
-                if _rel(a, b) < 0.01
-                else ("MPC1 lower" if a < b else "MPC2 lower")
+                "holds"
+                if len(better1) == len(tv)
+                else ("does not hold" if worse1 or not better1 else "holds on some only")
             )
-            + ")"
+            + ": MPC1's cost against MPC2's is "
+            + "; ".join(
+                f"on the {STUDY_CASES[c]}, "
+                + _cost_words(study[c]["mpc1_vs_mpc2"], "MPC1", "MPC2")
+                + (
+                    ""
+                    if study[c].get("mpc2_same_outcomes_as_mpc1")
+                    else rf", and their converged shares are "
+                    rf"${_pct(study[c]['mpc1']['grid']['share_converged'])}$ and "
+                    rf"${_pct(study[c]['mpc2']['grid']['share_converged'])}$"
+                )
+                for c in tv
+            )
+            + "."
         )
-    better1 = [
-        c
-        for c in tv
-        if float(study[c]["mpc1"]["single"]["tracking_cost"])
-        < float(study[c]["mpc2"]["single"]["tracking_cost"]) * (1 - 0.01)
-    ]
+    rest = [c for c in refs if c not in tv]
     out.append(
         "\\emph{MPC1 is better than MPC2.} "
+        + v
         + (
-            "On the same references the claim "
-            + ("holds" if tv and len(better1) == len(tv) else "does not hold")
-            + ": "
-            + "; ".join(parts)
-            + ". "
-            if tv
-            else "The two never differ here. "
-        )
-        + (
-            "On the "
-            + " and the ".join(STUDY_CASES[c] for c in refs if c not in tv)
+            " On the "
+            + " and the ".join(STUDY_CASES[c] for c in rest)
             + " they are the same controller (a constant reference: the same model at every "
-            "step), and the maps agree start by start"
-            + ("" if all(c in eq for c in refs) else " except on some task")
+            "step)"
+            + (", and the maps agree start by start" if all(c in same_ctrl for c in rest) else "")
             + "."
-            if any(c not in tv for c in refs)
+            if rest
             else ""
         )
     )
@@ -597,6 +619,9 @@ def conclusion(m: dict[str, dict[str, Any]], cmp_: dict[str, Any], ratio_time: f
         for k in ("mpc1", "mpc2")
         if k in st[c]
     )
+    viol_in = sum(
+        int(st[c][k]["in_cn"]["violated"]) for c in cases for k in ("mpc1", "mpc2") if k in st[c]
+    )
     more = sum(
         float(st[c]["mpc1"]["grid"]["share_converged"])
         > float(st[c]["ic"]["grid"]["share_converged"])
@@ -607,6 +632,7 @@ def conclusion(m: dict[str, dict[str, Any]], cmp_: dict[str, Any], ratio_time: f
         + ("IC never left its constraints" if ic_viol == 0 else "IC left its constraints")
         + (
             rf" while the MPCs did from up to ${fmt(100 * mpc_viol)}\,\%$ of a task's starts"
+            + (" (none inside the IC's $C_N$)" if viol_in == 0 else "")
             if mpc_viol > 0
             else " and neither did the MPCs"
         )

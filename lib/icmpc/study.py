@@ -70,9 +70,11 @@ __all__ = [
     "LoopTask",
     "evaluate",
     "grid_starts",
+    "paired",
     "slice_polytope",
     "summarize",
     "time_stats",
+    "unique_starts",
 ]
 
 Array = NDArray[np.float64]
@@ -253,26 +255,66 @@ class LoopTask:
         return evaluate(case, key, row[2 : 2 + n])
 
 
+def _centres(lo: float, hi: float, grid: int) -> Array:
+    """The centres of ``grid`` equal cells of [lo, hi]: no point on the boundary."""
+    return np.asarray(lo + (np.arange(grid) + 0.5) * (hi - lo) / grid)
+
+
 def grid_starts(case: Case, grid: int) -> dict[str, Array]:
-    """The starting errors of the region-of-attraction maps: a grid x grid grid over X on
-    each 2-D slice (the other error 0), over ``case.grid_box`` if given; the seed's X is 2-D
-    (one slice)."""
+    """The starting errors of the region-of-attraction maps: the centres of a grid x grid
+    grid of cells over X on each 2-D slice (the other error 0), over ``case.grid_box`` if
+    given; the seed's X is 2-D (one slice). Cell centres, not a grid through the corners:
+    a start on the boundary of X is outside every inner-approximated C_N (pulled in from X's
+    faces) and one step from leaving X, so boundary starts would decide the comparison. With
+    an odd ``grid`` both slices hold the e2 axis: :func:`unique_starts` counts it once."""
     lo, hi = _box(case.X) if case.grid_box is None else case.grid_box
     out = {}
     if case.X.dim == 2:
-        a = np.linspace(lo[0], hi[0], grid)
-        b = np.linspace(lo[1], hi[1], grid)
-        A_, B_ = np.meshgrid(a, b, indexing="ij")
+        A_, B_ = np.meshgrid(
+            _centres(lo[0], hi[0], grid), _centres(lo[1], hi[1], grid), indexing="ij"
+        )
         out["e1e2"] = np.column_stack([A_.ravel(), B_.ravel()])
         return out
     for name, ((i, j), _) in SLICES.items():
-        a = np.linspace(lo[i], hi[i], grid)
-        b = np.linspace(lo[j], hi[j], grid)
-        A_, B_ = np.meshgrid(a, b, indexing="ij")
+        A_, B_ = np.meshgrid(
+            _centres(lo[i], hi[i], grid), _centres(lo[j], hi[j], grid), indexing="ij"
+        )
         E = np.zeros((grid * grid, 3))
         E[:, i], E[:, j] = A_.ravel(), B_.ravel()
         out[name] = E
     return out
+
+
+def unique_starts(starts: dict[str, Array]) -> Array:
+    """Indices (into the slices' starts, concatenated in order) of the distinct starts: the
+    shares count each start once."""
+    E = np.vstack(list(starts.values()))
+    _, idx = np.unique(E, axis=0, return_index=True)
+    return np.sort(idx)
+
+
+def paired(a: list[dict[str, Any]], b: list[dict[str, Any]], tol: float = 0.01) -> dict[str, Any]:
+    """Controller a against b on the starts from which both converge: the ratio of their
+    tracking costs (a / b) per start, its median, min and max, and the shares of those
+    starts where a is lower by more than ``tol``, within ``tol``, higher by more."""
+    r = np.array(
+        [
+            x["tracking_cost"] / y["tracking_cost"]
+            for x, y in zip(a, b, strict=True)
+            if x["outcome"] == y["outcome"] == "converged" and y["tracking_cost"] > 0
+        ]
+    )
+    if r.size == 0:
+        return {"starts": 0}
+    return {
+        "starts": int(r.size),
+        "median_ratio": float(np.median(r)),
+        "min_ratio": float(r.min()),
+        "max_ratio": float(r.max()),
+        "share_lower": float(np.mean(r < 1 - tol)),
+        "share_within": float(np.mean(np.abs(r - 1) <= tol)),
+        "share_higher": float(np.mean(r > 1 + tol)),
+    }
 
 
 def _box(P: Polytope) -> tuple[Array, Array]:

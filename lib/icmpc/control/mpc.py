@@ -669,8 +669,12 @@ class TrackingMPC(_ConstrainedMPC):
     cost, over the same N as the IC's :math:`C_N`.
 
     The prediction model is the member of the model's family at the reference's own
-    parameters, :math:`\omega = \omega_r`, :math:`\sigma = v_r` (the linearization at e = 0,
-    :meth:`~icmpc.models.TrackingModel.member`):
+    parameters, :math:`\omega = \omega_r`, :math:`\sigma = v_r`
+    (:meth:`~icmpc.models.TrackingModel.member`; the linearization at e = 0 where
+    :math:`\omega_r` is the middle of the reference's turn-rate range, as on the line and the
+    circle; elsewhere one entry differs from it by :math:`\Delta t^2 (\omega_r -
+    \bar\omega_r) v_r / 2`, about 5e-4 on the figure eight). (v_r, omega_r) are rounded to
+    1e-12, so that a constant reference gives one model:
 
     - ``prediction="frozen"`` (MPC1): :math:`(v_r, \omega_r)` of the current reference point
       over the whole horizon;

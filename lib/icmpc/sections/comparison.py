@@ -46,9 +46,11 @@ from ..study import (
     LoopTask,
     evaluate,
     grid_starts,
+    paired,
     slice_polytope,
     summarize,
     time_stats,
+    unique_starts,
 )
 from ..sweep import check_scheduler, run_sweep
 from .common import (
@@ -250,25 +252,47 @@ def run(params: dict[str, Any], out_dir: str | Path = ".") -> SectionResult:
         grouped.setdefault((cname, key), []).append(r)
     for c in cs:
         starts = grid_starts(c, q["grid"])
+        uniq = unique_starts(starts)  # the shares count a start in both slices once
         inside = np.concatenate([c.design.C_N.contains(E, tol=1e-9) for E in starts.values()])
+        inside = inside[uniq]
         entry: dict[str, Any] = {
             "title": CASE_TITLES[c.name],
             "start": e0s[c.name].tolist(),
-            "grid_starts": int(inside.size),
+            "grid_starts": int(uniq.size),
             "share_in_cn": float(np.mean(inside)),
             "volume_cn": float(c.design.C_N.volume),
             "volume_x": float(c.X.volume),
         }
         timing[c.name] = {}
+        res_u = {key: [grouped[(c.name, key)][i] for i in uniq] for key in c.controllers}
         for key in c.controllers:
-            res = grouped[(c.name, key)]
+            res = res_u[key]
             s1 = {k: v for k, v in single[c.name][key].items() if k != "times"}
-            entry[key] = {"single": s1, "grid": summarize(res)}
-            timing[c.name][key] = time_stats(res)
+            out = [r["outcome"] for r in res]
+            in_cn = [o for o, i in zip(out, inside, strict=True) if i]
+            entry[key] = {
+                "single": s1,
+                "grid": summarize(res),
+                # start by start, on the grid starts inside the IC's C_N and outside it
+                "in_cn": {
+                    "starts": len(in_cn),
+                    "converged": sum(o == "converged" for o in in_cn),
+                    "infeasible": sum(o == "infeasible" for o in in_cn),
+                    "violated": sum(o == "violated" for o in in_cn),
+                },
+                "violated_outside_cn": sum(
+                    o == "violated" for o, i in zip(out, inside, strict=True) if not i
+                ),
+            }
+            timing[c.name][key] = time_stats(grouped[(c.name, key)])
+        ic_out = np.array([r["outcome"] for r in res_u["ic"]])
+        entry["ic_converges_exactly_in_cn"] = bool(np.all((ic_out == "converged") == inside))
+        entry["ic_vs_mpc1"] = paired(res_u["ic"], res_u["mpc1"])
         if "mpc2" in c.controllers:
-            a = [r["outcome"] for r in grouped[(c.name, "mpc1")]]
-            b = [r["outcome"] for r in grouped[(c.name, "mpc2")]]
+            a = [r["outcome"] for r in res_u["mpc1"]]
+            b = [r["outcome"] for r in res_u["mpc2"]]
             entry["mpc2_same_outcomes_as_mpc1"] = a == b
+            entry["mpc1_vs_mpc2"] = paired(res_u["mpc1"], res_u["mpc2"])
         study[c.name] = entry
     metrics = {"study": study, "original": original, "grid": q["grid"], "N": q["N"]}
 
