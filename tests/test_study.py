@@ -237,7 +237,7 @@ def test_grid_starts_avoid_the_boundary_and_are_counted_once(cases):
             starts = grid_starts(c, grid)
             E = np.vstack(list(starts.values()))
             Fx, gx, _ = c.X._normalized
-            assert np.all(E @ Fx.T < gx * (1 - 1e-3)), c.name
+            assert np.all(gx * (1 - 1e-3) > E @ Fx.T), c.name
             u = unique_starts(starts)
             assert len(np.unique(E[u], axis=0)) == len(u)
             dup = 0 if c.X.dim == 2 or grid % 2 == 0 else grid
