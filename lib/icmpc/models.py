@@ -468,6 +468,14 @@ class TrackingModel:
         u_ = np.asarray(u, dtype=float)
         return np.array([v_r * np.cos(e_[2]) - u_[0], omega_r - u_[1]])
 
+    @property
+    def centre(self) -> tuple[Array, Array]:
+        """The centre system (the mean of the corners, the middle of the parameter box): the
+        tracking IC's LQR gain and the MPC's terminal cost are computed on it."""
+        A = functools.reduce(np.add, self.A) / len(self.A)  # summed in order, as before
+        B = functools.reduce(np.add, self.B) / len(self.B)
+        return np.asarray(A, dtype=float), np.asarray(B, dtype=float)
+
     def member(self, omega: ArrayLike, sigma: ArrayLike) -> tuple[Array, Array]:
         r"""The model's (A, B) at the parameters (omega, sigma) (1-D arrays of equal length,
         or scalars): stacks of shape (K, 3, 3) and (K, 3, 2). At

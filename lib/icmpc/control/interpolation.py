@@ -91,9 +91,7 @@ def design_tracking_ic(
     R_ = np.asarray(R, dtype=float)
     Q_ = np.diag(Q_) if Q_.ndim == 1 else Q_
     R_ = np.diag(R_) if R_.ndim == 1 else R_
-    Am = sum(model.A) / len(model.A)
-    Bm = sum(model.B) / len(model.B)
-    K = dlqr(Am, Bm, Q_, R_)
+    K = dlqr(*model.centre, Q_, R_)
     Omega = lqr_invariant_set(model.A, model.B, K, model.X, model.U, model.W, model.D)
     # the inner C_k keep Omega's vertices untightened: Omega must be robustly invariant to
     # rounding, not only to the recursion's stopping tolerance

@@ -712,9 +712,7 @@ class TrackingMPC(_ConstrainedMPC):
         R_ = np.diag(R_) if R_.ndim == 1 else R_
         Q_, R_ = self._setup(who, 3, 2, N, Q_, R_, model.X, model.U, terminal)
         self.model = model
-        Am = np.mean(np.array(model.A), axis=0)  # the centre system, as the IC's K
-        Bm = np.mean(np.array(model.B), axis=0)
-        self.P = _terminal_cost(who, Am, Bm, Q_, R_, P)
+        self.P = _terminal_cost(who, *model.centre, Q_, R_, P)  # the IC's K: the same system
         self._cache: dict[bytes, _CondensedQP] = {}
 
     def _qp_for(self, v_r: Array, omega_r: Array) -> _CondensedQP:

@@ -24,14 +24,11 @@ from typing import Any
 import numpy as np
 
 from .. import figures
-from ..control import MPC, ImprovedInterpolationControl, design_ic, design_tracking_ic
-from ..errors import IcmpcError
+from ..control import MPC, ImprovedInterpolationControl, design_ic
 from ..models import (
     line_error,
-    reference_range,
     seed_constraints,
     straight_line_error_model,
-    tracking_model,
 )
 from ..params import checked
 from ..polytope import Polytope
@@ -54,14 +51,13 @@ from ..study import (
 )
 from ..sweep import check_scheduler, run_sweep
 from .common import (
-    ParameterError,
     SectionResult,
     pad_last,
     section_paths,
     write_json,
     write_trajectory_csv,
 )
-from .ic_tracking import REFERENCES, TITLES, _reference
+from .ic_tracking import REFERENCES, TITLES, design_reference, farthest_from_omega
 
 NAME = "comparison"
 NOTEBOOK = "notebooks/06_comparison.ipynb"
@@ -87,23 +83,7 @@ def cases(q: dict[str, Any]) -> list[Case]:
     Q, R = np.diag(q["Q"]), np.diag(q["R"])
     out = []
     for name in REFERENCES:
-        r = q[name]
-        ref = _reference(name, r)
-        rr = reference_range(ref)
-        d_ = float(r["omega_delta"])
-        try:
-            model = tracking_model(
-                rr,
-                dt=q["dt"],
-                e_max=np.asarray(r["e_max"], dtype=float),
-                v_bounds=(float(q["v_bounds"][0]), float(q["v_bounds"][1])),
-                omega_bounds=(rr.omega_min - d_, rr.omega_max + d_),
-            )
-            design = design_tracking_ic(model, q["N"], q["Q"], q["R"], q["directions"])
-        except IcmpcError as e:
-            raise ParameterError(
-                f"{name}: no tracking IC design for these parameters: {e}"
-            ) from None
+        ref, model, design = design_reference(name, q)
         out.append(
             Case(
                 name,
@@ -152,14 +132,9 @@ def nominal_start(case: Case) -> np.ndarray:
     of the IC's C_N farthest out of Omega (Omega's gauge g > 1 there) times 0.9 (as in the
     tracking-IC section), or times (1 + g) / (2 g) where 0.9 of it would lie in Omega, so
     that the start is always outside Omega (c > 0)."""
-    d = case.design
-    V = d.C_N.vertices
-    Fo, go, _ = d.Omega._normalized
-    gauges = np.max(V @ (Fo / go[:, None]).T, axis=1)
-    k = int(np.argmax(gauges))
-    g = float(gauges[k])
+    far, g = farthest_from_omega(case.design)
     scale = 0.9 if 0.9 * g > 1.0 else (1.0 + g) / (2.0 * g)
-    return np.asarray(scale * V[k])
+    return np.asarray(scale * far)
 
 
 def sweep_rows(cs: list[Case], grid: int) -> tuple[np.ndarray, list[tuple[str, str, str, int]]]:
@@ -250,8 +225,9 @@ def run(params: dict[str, Any], out_dir: str | Path = ".") -> SectionResult:
     grouped: dict[tuple[str, str], list[dict[str, Any]]] = {}
     for (cname, key, _sl, _k), r in zip(what, results, strict=True):
         grouped.setdefault((cname, key), []).append(r)
+    starts_of = {c.name: grid_starts(c, q["grid"]) for c in cs}
     for c in cs:
-        starts = grid_starts(c, q["grid"])
+        starts = starts_of[c.name]
         uniq = unique_starts(starts)  # the shares count a start in both slices once
         inside = np.concatenate([c.design.C_N.contains(E, tol=1e-9) for E in starts.values()])
         inside = inside[uniq]
@@ -301,51 +277,46 @@ def run(params: dict[str, Any], out_dir: str | Path = ".") -> SectionResult:
     files.append(write_json(res_dir / "timing.json", timing, rounded=False))
     # the maps as tables: one row per start, one outcome column per controller
     for c in cs:
-        starts = grid_starts(c, q["grid"])
-        cols: dict[str, Any] = {"slice": [], **{f"e{i + 1}": [] for i in range(c.X.dim)}}
-        outs: dict[str, list[int]] = {key: [] for key in c.controllers}
-        for sl, E in starts.items():
-            cols["slice"] += [list(starts).index(sl)] * len(E)
-            for i in range(c.X.dim):
-                cols[f"e{i + 1}"] += E[:, i].tolist()
-        for (cname, key, _sl, _k), r in zip(what, results, strict=True):
-            if cname == c.name:
-                outs[key].append(OUTCOMES.index(r["outcome"]))
-        table = {k: np.asarray(v, dtype=float) for k, v in cols.items()}
-        table |= {f"outcome_{k}": np.asarray(v, dtype=float) for k, v in outs.items()}
+        starts = starts_of[c.name]
+        E_all = np.vstack(list(starts.values()))
+        table: dict[str, np.ndarray] = {
+            "slice": np.repeat(np.arange(len(starts)), [len(E) for E in starts.values()]),
+            **{f"e{i + 1}": E_all[:, i] for i in range(c.X.dim)},
+        }
+        for key in c.controllers:
+            codes = [OUTCOMES.index(r["outcome"]) for r in grouped[(c.name, key)]]
+            table[f"outcome_{key}"] = np.asarray(codes, dtype=float)
         files.append(write_trajectory_csv(res_dir / f"roa_{c.name}.csv", table))
-        # figure: the map per controller and slice, the IC's C_N slice on top
+        # figure: the map per controller and slice, the IC's C_N slice on top; grouped holds
+        # each controller's results slice after slice, in the starts' order
         maps: dict[str, dict[str, tuple[np.ndarray, list[str]]]] = {}
         for key in c.controllers:
-            maps[key] = {}
+            outcomes = [r["outcome"] for r in grouped[(c.name, key)]]
+            maps[key], at = {}, 0
             for sl, E in starts.items():
-                oc = [
-                    r["outcome"]
-                    for (cname, k2, s2, _), r in zip(what, results, strict=True)
-                    if cname == c.name and k2 == key and s2 == sl
-                ]
                 axes_ = (0, 1) if c.X.dim == 2 else SLICES[sl][0]
-                maps[key][sl] = (E[:, list(axes_)], oc)
+                maps[key][sl] = (E[:, list(axes_)], outcomes[at : at + len(E)])
+                at += len(E)
         if c.X.dim == 2:
             cn: dict[str, Polytope | None] = {"e1e2": c.design.C_N}
             axes = SEED_AXES
         else:
             cn = {sl: slice_polytope(c.design.C_N, fx) for sl, (_, fx) in SLICES.items()}
             axes = SLICE_AXES
+        run_labels = {
+            k: LABELS[k] if c.model is not None else ("IC" if k == "ic" else "MPC") for k in maps
+        }
         fig = figures.roa_map(
             maps,
             cn,
             axes,
-            {k: LABELS[k] if c.model is not None else ("IC" if k == "ic" else "MPC") for k in maps},
+            run_labels,
             title=f"{CASE_TITLES[c.name]}: outcome from each start (N = {q['N']})",
         )
         files += figures.save(fig, fig_dir, f"roa_{c.name}", NOTEBOOK)
         names = (
             ("$v$ [m/s]", r"$\omega$ [rad/s]") if c.model is not None else (r"$\omega$ [rad/s]",)
         )
-        run_labels = {
-            k: LABELS[k] if c.model is not None else ("IC" if k == "ic" else "MPC") for k in maps
-        }
         fig = figures.study_runs(
             trajs[c.name],
             run_labels,

@@ -16,10 +16,10 @@ from typing import Any
 import numpy as np
 
 from .. import figures
-from ..control import InterpolationControl, design_tracking_ic
+from ..control import ICDesign, InterpolationControl, design_tracking_ic
 from ..errors import IcmpcError
 from ..metrics import settling_time, timing
-from ..models import pose_from_error, reference_range, tracking_model
+from ..models import TrackingModel, pose_from_error, reference_range, tracking_model
 from ..params import checked
 from ..record import ROBOT_FRAME_LABELS, record
 from ..references import Circle, FigureEight, Reference, StraightLine
@@ -68,6 +68,37 @@ def _columns(traj: Trajectory) -> dict[str, np.ndarray]:
     return cols
 
 
+def design_reference(name: str, q: dict[str, Any]) -> tuple[Reference, TrackingModel, ICDesign]:
+    """The reference ``name`` of checked parameters ``q`` (this section's or the
+    comparison's), its sound LPV model and its tracking IC design; an infeasible design for
+    these parameters is one ParameterError line."""
+    r = q[name]
+    ref = _reference(name, r)
+    rr = reference_range(ref)
+    d_ = float(r["omega_delta"])
+    try:
+        model = tracking_model(
+            rr,
+            dt=q["dt"],
+            e_max=np.asarray(r["e_max"], dtype=float),
+            v_bounds=(float(q["v_bounds"][0]), float(q["v_bounds"][1])),
+            omega_bounds=(rr.omega_min - d_, rr.omega_max + d_),
+        )
+        design = design_tracking_ic(model, q["N"], q["Q"], q["R"], q["directions"])
+    except IcmpcError as e:
+        raise ParameterError(f"{name}: no tracking IC design for these parameters: {e}") from None
+    return ref, model, design
+
+
+def farthest_from_omega(design: ICDesign) -> tuple[np.ndarray, float]:
+    """The vertex of C_N farthest out of Omega, and its gauge in Omega (> 1)."""
+    V = design.C_N.vertices
+    Fo, go, _ = design.Omega._normalized
+    gauges = np.max(V @ (Fo / go[:, None]).T, axis=1)
+    k = int(np.argmax(gauges))
+    return V[k], float(gauges[k])
+
+
 def run(params: dict[str, Any], out_dir: str | Path = ".") -> SectionResult:
     q = validate(params)
     res_dir, fig_dir, rrd = section_paths(out_dir, NAME)
@@ -79,28 +110,10 @@ def run(params: dict[str, Any], out_dir: str | Path = ".") -> SectionResult:
     timings: dict[str, Any] = {}
     runs: dict[str, tuple[Reference, Any, Any, Trajectory]] = {}
     for name in REFERENCES:  # every design and closed loop first: nothing is written on failure
-        r = q[name]
-        ref = _reference(name, r)
-        rr = reference_range(ref)
-        d_ = float(r["omega_delta"])
-        try:
-            model = tracking_model(
-                rr,
-                dt=q["dt"],
-                e_max=np.asarray(r["e_max"], dtype=float),
-                v_bounds=(float(q["v_bounds"][0]), float(q["v_bounds"][1])),
-                omega_bounds=(rr.omega_min - d_, rr.omega_max + d_),
-            )
-            design = design_tracking_ic(model, q["N"], q["Q"], q["R"], q["directions"])
-        except IcmpcError as e:  # an infeasible design for these parameters: one line
-            raise ParameterError(
-                f"{name}: no tracking IC design for these parameters: {e}"
-            ) from None
+        ref, model, design = design_reference(name, q)
         ic = InterpolationControl.from_design(design)
         # the start: the vertex of C_N farthest out of Omega (in Omega's gauge), scaled
-        V = design.C_N.vertices
-        Fo, go, _ = design.Omega._normalized
-        far = V[int(np.argmax(np.max(V @ (Fo / go[:, None]).T, axis=1)))]
+        far, _ = farthest_from_omega(design)
         e0 = q["start_gauge"] * far
         traj = simulate_tracking(
             ic, ref, pose_from_error(ref.sample(0.0).pose[0], e0), q["steps"], q["dt"], model=model
