@@ -14,8 +14,10 @@ times ``LinearMPC`` on the robot-frame error of a straight line (v_r = 1, omega_
 time-invariant model, condensed once) with the state box, the tracking model's tightened
 input box and the LQR terminal set.
 
-The states come from a closed loop of the controller itself; every method computes the input
-from the same states (the baselines include the same post-processing, e.g. u = u_v(r_v) +
+The states come from a closed loop of the controller itself, timed in their order (three
+passes, the best per state: each call follows the previous state, as in the loop, so warm
+starts get no credit a loop would not give); every method computes the input from the same
+states (the baselines include the same post-processing, e.g. u = u_v(r_v) +
 K (x - r_v) for IC). Prints a table and writes ``benchmarks/results/control.json`` (objects
 with ``case``, ``method``, ``median_us``, ``p90_us`` and, for icmpc rows, ``ratio`` against
 each baseline).
@@ -72,17 +74,20 @@ DT = 0.1
 
 
 def per_call(fn: Callable[[Any], object], inputs: Sequence[Any], repeats: int = 1) -> list[float]:
-    """Wall time [us] of fn(x) for each input (best of ``repeats`` per input)."""
+    """Wall time [us] of fn(x) for each input, in the order given: ``repeats`` passes over the
+    whole sequence, the best of the passes per input. Each call follows the one before it
+    in the sequence (a closed loop's previous state), never the same state again: a warm
+    start or a reused vertex is credited only as far as a closed loop would see it."""
     fn(inputs[0])  # warm-up
-    out = []
-    for x in inputs:
-        best = float("inf")
-        for _ in range(repeats):
+    best = [float("inf")] * len(inputs)
+    for _ in range(repeats):
+        for i, x in enumerate(inputs):
             t0 = time.perf_counter()
             fn(x)
-            best = min(best, time.perf_counter() - t0)
-        out.append(best * 1e6)
-    return out
+            dt = time.perf_counter() - t0
+            if dt < best[i]:
+                best[i] = dt
+    return [b * 1e6 for b in best]
 
 
 def stats(case: str, method: str, times: list[float]) -> dict[str, Any]:

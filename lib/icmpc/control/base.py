@@ -14,6 +14,7 @@ from typing import Any, TypeVar
 
 import daqp
 import numpy as np
+import scipy.linalg
 from numpy.typing import ArrayLike, NDArray
 from scipy.linalg.lapack import dgetrf as _dgetrf
 from scipy.linalg.lapack import dgetrs as _dgetrs
@@ -54,6 +55,10 @@ _POLISH_CACHE = 4096
 _MISSING: Any = object()
 _max_reduce = np.maximum.reduce  # ndarray.max without its Python-level wrapper
 _TIGHT = ("primal_feasibility_tolerance", "dual_feasibility_tolerance")
+#: StepLP reuses the last vertex only if every active multiplier is this far from 0 ...
+REUSE_DUAL = 1e-7
+#: ... and every inactive constraint has at least this slack (relative to the data's scale)
+REUSE_SLACK = 1e-9
 
 
 class InPlaceViews:
@@ -178,26 +183,69 @@ def check_solver(solver: str, choices: tuple[str, ...], kind: str) -> str:
     return solver
 
 
+@dataclass(slots=True)
+class _ActiveSet:
+    """What :meth:`StepLP._polish` keeps of one active set (it does not depend on the
+    right-hand side): the rows, which are at a lower bound, the factorization, the
+    multipliers' verdict and, for a parametric LP, the vertex and the constraints' residuals
+    as affine functions of the parameter x."""
+
+    act: NDArray[np.intp]
+    low_pos: NDArray[np.intp] | None
+    low_idx: NDArray[np.intp] | None
+    face: bool  # fewer active constraints than variables: an optimal face
+    ok: bool  # the multipliers certify optimality
+    unique: bool = False  # strictly complementary: the unique minimizer
+    margin: bool = False  # multipliers at least REUSE_DUAL from 0: may be reused
+    lu: Array | None = None  # LU of G_act and its pivots (a vertex)
+    piv: NDArray[np.int32] | None = None
+    cho: Any = None  # Cholesky factor of G_act G_act^T (a face)
+    #: a parametric LP's (R1, R0, Z1, Z0): the check rows' residuals R0 + R1 x (the active
+    #: rows set to -BIG) and the vertex Z0 + Z1 x on the critical region
+    affine: tuple[Array, Array, Array, Array] | None = None
+
+
 class StepLP(InPlaceViews):
     r"""An LP with fixed matrix and cost, solved per step for a new right-hand side:
 
     .. math::
 
-        \min_z c^T z \quad \text{s.t.} \quad G z \le h, \quad lb \le z \le ub.
+        \min_z c^T z \quad \text{s.t.} \quad G z \le h, \quad lb \le z \le ub,
+
+    and, for the controllers, a *parametric* LP: :math:`h = h_0 + H_x x` for the state x
+    (``h0``, ``Hx`` given; call ``solve(h, x)``).
 
     DAQP (default) gets the bounds as simple bounds and keeps one workspace
     (``daqp.Model``): set up on the first call, then only the right-hand side is updated, which
-    also warm-starts from the last active set (measured here: about 3 us per solve against 11
-    us through ``daqp.solve``). HiGHS is the reference back end.
+    also warm-starts from the last active set. HiGHS is the reference back end.
 
-    ``reuse_vertex`` (off by default): first try the last step's optimal vertex for the new
-    right-hand side, when it was certified unique (strictly complementary multipliers, which
-    do not depend on the right-hand side): if it is still feasible to 1e-12 it is accepted
-    and DAQP is not called (about 4 us less per step). Off by default because it changes
-    results at the certificate's tolerance: where two vertices are both certified (a nearly
-    degenerate optimum), the reused one can differ from DAQP's by ~1e-9 (measured: the
-    tracking IC along the figure eight, 3e-9 in u from step 8), and skipping DAQP changes
-    its warm start, hence which later steps fall back to HiGHS."""
+    DAQP's answer is polished (:meth:`_polish`): the vertex of its active set is solved anew
+    and certified by its own multipliers (the KKT conditions); an optimal face that is not a
+    vertex (fewer active constraints than variables) is certified by a least-squares dual,
+    with DAQP's point projected onto it. A warm start that ends uncertified is repeated cold
+    once; only what DAQP does not certify even then goes to HiGHS, cold.
+
+    For a parametric LP the polish is affine in x: on the critical region of an active set
+    the vertex is :math:`z = Z_0 + Z_1 x` and the constraints' residuals are
+    :math:`R_0 + R_1 x`, both computed once per active set and kept (one small product per
+    step instead of a solve and a product with G).
+
+    ``reuse_vertex`` (parametric LPs; off by default): the last step's optimal vertex is
+    tried first (partial enumeration with one region, as in Pannocchia, Rawlings and Wright,
+    2007).
+    When that vertex was the unique optimum with a clear dual margin (every active
+    multiplier at least ``REUSE_DUAL`` from 0; they do not depend on x) and every inactive
+    constraint keeps a slack of at least ``REUSE_SLACK`` (relative) at the new x, x is
+    strictly inside that critical region: the vertex is the LP's unique optimum, the point
+    DAQP followed by the polish would return, to the bit (the polish evaluates the same
+    affine map of the same active set). Near a region's boundary DAQP decides as before, so
+    the input still depends on the state alone, not on what was solved before
+    (``tests/test_steplp_fast.py`` checks it bit for bit). It pays where x stays in one
+    region for several steps and DAQP's warm start does not suffer from the skipped steps:
+    measured along closed loops (``benchmarks/bench_control.py``), the lifted improved IC
+    went from about 20 to 13 us per step, while Algorithm 1 and the Minkowski variant got
+    slower (DAQP, warm-started from a vertex several steps old, needs more iterations and
+    more cold retries), so only the lifted variant turns it on."""
 
     _unpicklable = ("_model",)  # DAQP's model: set up again on the first solve of a copy
 
@@ -209,95 +257,158 @@ class StepLP(InPlaceViews):
         ub: Array,
         solver: str = DEFAULT_LP_SOLVER,
         reuse_vertex: bool = False,
+        h0: Array | None = None,
+        Hx: Array | None = None,
     ) -> None:
         self.solver = check_solver(solver, LP_SOLVERS, "LP")
-        #: try the last step's unique optimal vertex before DAQP (see :meth:`solve`)
+        #: try the last step's unique optimal vertex before DAQP (see the class docstring)
         self.reuse_vertex = reuse_vertex
         self.c = np.ascontiguousarray(c, dtype=float)
         self.G = np.ascontiguousarray(G, dtype=float)
         self.lb = np.asarray(lb, dtype=float)
         self.ub = np.asarray(ub, dtype=float)
         nb = self.c.shape[0]
+        nr = self.G.shape[0]
         self._nb = nb
         self._lower = np.concatenate(
-            [np.where(np.isfinite(self.lb), self.lb, -_BIG), np.full(G.shape[0], -_BIG)]
+            [np.where(np.isfinite(self.lb), self.lb, -_BIG), np.full(nr, -_BIG)]
         )
-        self._bu = np.concatenate(
-            [np.where(np.isfinite(self.ub), self.ub, _BIG), np.zeros(G.shape[0])]
-        )
+        self._bu = np.concatenate([np.where(np.isfinite(self.ub), self.ub, _BIG), np.zeros(nr)])
         self._model: daqp.Model | None = None
         self._Gfull = np.vstack([np.eye(nb), self.G])  # simple bounds, then the rows
-        self._lower_nb = self._lower[:nb]
         self._negc = -self.c
         #: how many solves were not certified by DAQP and went to HiGHS (a diagnostic)
         self.fallbacks = 0
+        #: how many solves reused the last vertex without calling DAQP (a diagnostic)
+        self.reused = 0
+        #: how many solves DAQP repeated cold after its warm start was not certified
+        self.cold_retries = 0
         #: whether the last solve's optimum is certified unique (a strictly complementary
         #: vertex); False when unknown (HiGHS)
         self.last_unique = False
-        self._polish_cache: dict[bytes, tuple[Any, ...] | None] = {}
+        self._polish_cache: dict[bytes, _ActiveSet | None] = {}
         self._h_rows = self._bu[nb:]  # a view: the rows' right-hand side, set per solve
-        self._views = {"_lower_nb": ("_lower", slice(0, nb)), "_h_rows": ("_bu", slice(nb, None))}
+        self._views = {"_h_rows": ("_bu", slice(nb, None))}
         # the finite simple bounds (index, lower, upper; +-_BIG where one side is infinite)
         bounded = np.flatnonzero(np.isfinite(self.lb) | np.isfinite(self.ub))
         self._bounds_f = [
             (int(i), float(self._lower[i]), float(self._bu[i])) for i in bounded.tolist()
         ]
         #: the active set of the last certified unique optimum (tried first next step)
-        self._guess: tuple[Any, ...] | None = None
+        self._guess: tuple[Array, Array, Array, Array] | None = None
+        self._param: tuple[Array, Array] | None = None
+        if (h0 is None) != (Hx is None):
+            raise DimensionError("a parametric StepLP needs both h0 and Hx")
+        if h0 is not None and Hx is not None:
+            h0_ = np.asarray(h0, dtype=float).reshape(nr)
+            Hx_ = np.asarray(Hx, dtype=float).reshape(nr, -1)
+            self._param = (h0_, Hx_)
+            # the check rows: G z <= h, then z_i <= ub_i and -z_i <= -lb_i for the finite
+            # bounds; their right-hand side's constant part and its x part
+            eye = np.eye(nb)
+            fin_u = np.flatnonzero(np.isfinite(self.ub))
+            fin_l = np.flatnonzero(np.isfinite(self.lb))
+            self._Gc = np.vstack([self.G, eye[fin_u], -eye[fin_l]])
+            self._hc0 = np.concatenate([h0_, self.ub[fin_u], -self.lb[fin_l]])
+            self._Hc = np.vstack([Hx_, np.zeros((fin_u.size + fin_l.size, Hx_.shape[1]))])
+            # the check rows of each variable's (upper, lower) bound, for the active mask
+            self._check_of = {nb + j: j for j in range(nr)}
+            self._check_of.update({int(i): nr + k for k, i in enumerate(fin_u.tolist())})
+            self._check_low = {int(i): nr + fin_u.size + k for k, i in enumerate(fin_l.tolist())}
+            # the scale of the data: |h| <= a0 + a1 max|x| (tolerances are relative to it)
+            self._a0 = float(np.abs(self._hc0).max(initial=0.0))
+            self._a1 = float(np.abs(Hx_).sum(axis=1).max(initial=0.0))
+            # the right-hand side of the active rows: constant and x parts (bounds included)
+            self._bfull0 = np.concatenate([np.where(np.isfinite(self.ub), self.ub, _BIG), h0_])
+            self._lfull0 = self._lower.copy()
+            self._Bx = np.vstack([np.zeros((nb, Hx_.shape[1])), Hx_])
 
-    def solve(self, h: Array) -> tuple[Array, float, int]:
-        """Returns (z, solve time [s], exit flag: 1 optimal, -1 infeasible, else failure)."""
+    def solve(self, h: Array, x: Array | None = None) -> tuple[Array, float, int]:
+        """Returns (z, solve time [s], exit flag: 1 optimal, -1 infeasible, else failure).
+        For a parametric LP give x too (h must be h0 + Hx x): the polish is then affine in
+        x and the last vertex is reused where x is strictly inside its region."""
         t0 = time.perf_counter()
         if self.solver == "daqp":
             self._bu[self._nb :] = h
-            if self._guess is not None:
-                # the last step's optimal vertex, if it is still primal feasible, is still
-                # optimal (its multipliers do not depend on h) and, strictly complementary,
-                # the unique optimum: the point DAQP and the polish would return
-                zg = self._vertex(self._guess)
-                if zg is not None:
-                    self.last_unique = True
-                    return zg, time.perf_counter() - t0, 1
-            if self._model is None:
-                self._model = daqp.Model()
-                self._model.settings = {"primal_tol": PRIMAL_TOL}
-                ok, _ = self._model.setup(
-                    np.zeros((self._nb, self._nb)), self.c, self.G, self._bu, self._lower
-                )
-                if ok < 0:
-                    raise SolverError(f"DAQP could not set up the per-step LP (exit flag {ok})")
+            scale = 0.0
+            if x is not None and self._param is not None:
+                scale = 1.0 + self._a0 + self._a1 * max(map(abs, x.tolist()))
+                g = self._guess
+                if g is not None:
+                    # the last step's vertex, strictly inside its critical region at x: the
+                    # unique optimum, the point DAQP and the polish would return
+                    r = g[0] @ x
+                    r += g[1]
+                    if _max_reduce(r) <= -REUSE_SLACK * scale:
+                        self.last_unique = True
+                        self.reused += 1
+                        z = g[2] @ x
+                        z += g[3]
+                        return z, time.perf_counter() - t0, 1
             else:
-                self._model.update(bupper=self._bu)
-            z, _, flag, info = self._model.solve()
-            flag = int(flag)
-            if flag == 2:  # DAQP's "soft optimal" is optimal for hard constraints here
-                flag = 1
-            certified = False
+                x = None
             self.last_unique = False
-            if flag == 1:
-                z, certified = self._polish(z, info["lam"], h)
+            warm = self._model is not None
+            z, flag, certified = self._daqp(h, x, scale, cold=not warm)
+            if not certified and warm:
+                # a warm start that stalled, cycled or stopped short of a certified optimum:
+                # DAQP once more from scratch (some 30 us, against some 300 us for HiGHS)
+                self.cold_retries += 1
+                z, flag, certified = self._daqp(h, x, scale, cold=True)
             if not certified:
-                # DAQP's "infeasible" near a boundary, a failure (cycling, a stalled warm
-                # start), or an optimum its multipliers do not certify: decided cold by HiGHS
-                if flag < 0 and flag != -1:
-                    self._model = None
+                # DAQP's "infeasible" near a boundary, a failure, or an optimum its
+                # multipliers do not certify, even cold: decided cold by HiGHS
                 self.fallbacks += 1
+                self._guess = None
                 z, flag = self.solve_cold(h)
         else:
             self.last_unique = False
             z, flag = self.solve_cold(h)
         return z, time.perf_counter() - t0, flag
 
-    def _polish(self, z: Array, lam: Array, h: Array) -> tuple[Array, bool]:
-        r"""Re-solve the optimal vertex from DAQP's active set (the constraints with nonzero
-        multipliers) as a square linear system, and certify it: the warm-started iterates
-        are feasible only to about 1e-9 and DAQP's LP mode (proximal iterations) can stop
-        at a vertex that is optimal only to about 1e-9. The vertex is certified when it is
-        feasible to 1e-12 (relative) and its own multipliers,
-        :math:`\mu = -G_{act}^{-T} c`, have the signs of optimality (:math:`\ge 0` on
-        upper bounds, :math:`\le 0` on lower bounds, to 1e-10). Returns (z, certified)."""
-        # everything but the vertex itself depends only on the active set (which rows, which
-        # at a lower bound): its LU, the multipliers and their verdict are computed once per
+    def _daqp(self, h: Array, x: Array | None, scale: float, cold: bool) -> tuple[Array, int, bool]:
+        """DAQP on the kept workspace (``cold``: a new one, no warm start), its answer
+        polished: (z, exit flag, certified). A workspace that failed is dropped."""
+        if cold or self._model is None:
+            self._model = daqp.Model()
+            self._model.settings = {"primal_tol": PRIMAL_TOL}
+            ok, _ = self._model.setup(
+                np.zeros((self._nb, self._nb)), self.c, self.G, self._bu, self._lower
+            )
+            if ok < 0:
+                raise SolverError(f"DAQP could not set up the per-step LP (exit flag {ok})")
+        else:
+            self._model.update(bupper=self._bu)
+        z, _, flag, info = self._model.solve()
+        flag = int(flag)
+        if flag == 2:  # DAQP's "soft optimal" is optimal for hard constraints here
+            flag = 1
+        if flag == 1:
+            z, certified = self._polish(z, info["lam"], x, scale)
+            return z, flag, certified
+        if flag != -1:
+            self._model = None  # cycling or another failure: no warm start from it
+        return z, flag, False
+
+    def _polish(
+        self, z: Array, lam: Array, x: Array | None = None, scale: float = 0.0
+    ) -> tuple[Array, bool]:
+        r"""Re-solve the optimum from DAQP's active set (the constraints with nonzero
+        multipliers) and certify it: the warm-started iterates are feasible only to about
+        1e-9 and DAQP's LP mode (proximal iterations) can stop at a point that is optimal
+        only to about 1e-9.
+
+        A vertex (as many independent active constraints as variables) is solved as a
+        square linear system (for a parametric LP, evaluated as the affine map of x kept
+        for the active set). An optimal face (fewer) gets DAQP's point projected onto its
+        affine hull, :math:`z + G_{act}^T (G_{act} G_{act}^T)^{-1} (b_{act} - G_{act} z)`.
+        The point is certified when it is feasible to 1e-12 (relative to the data's scale)
+        and the active constraints' multipliers, :math:`G_{act}^T \mu = -c` (exact for a
+        vertex, least squares with a residual below 1e-10 for a face), have the signs of
+        optimality (:math:`\ge 0` on upper bounds, :math:`\le 0` on lower bounds, to
+        1e-10). Returns (z, certified); ``last_unique`` is set for a strictly complementary
+        vertex only."""
+        # everything but the point itself depends only on the active set: computed once per
         # active set and kept (the same numbers as computing them anew: a pure cache)
         key = np.sign(lam).tobytes()
         entry = self._polish_cache.get(key, _MISSING)
@@ -306,56 +417,139 @@ class StepLP(InPlaceViews):
             if len(self._polish_cache) >= _POLISH_CACHE:
                 self._polish_cache.clear()
             self._polish_cache[key] = entry
-        if entry is None:  # not a vertex, or a singular active set (degenerate vertex)
+        self._guess = None
+        if entry is None:  # a singular active set, or multipliers that certify nothing
             return z, False
-        zp = self._vertex(entry)
-        if zp is None:
-            return z, False
-        ok, unique = entry[5], entry[6]
-        self.last_unique = unique
-        self._guess = entry if ok and unique and self.reuse_vertex else None
-        return zp, ok
+        if entry.face:
+            zp = self._face_point(entry, z)
+            return (z, False) if zp is None else (zp, True)
+        aff = entry.affine
+        if x is not None and aff is not None:
+            r = aff[0] @ x
+            r += aff[1]
+            rmax = _max_reduce(r)
+            if rmax > 1e-12 * scale:
+                return z, False
+            zp = aff[2] @ x
+            zp += aff[3]
+            if entry.margin and self.reuse_vertex:
+                self._guess = aff
+        else:
+            zv = self._vertex(entry)
+            if zv is None:
+                return z, False
+            zp = zv
+        self.last_unique = entry.unique
+        return zp, entry.ok
 
-    def _vertex(self, entry: tuple[Any, ...]) -> Array | None:
-        """The vertex of an active set (:meth:`_active_set`) for the current right-hand
-        side, or None if it is not feasible to 1e-12 (relative)."""
-        act, low_pos, low_idx, lu, piv = entry[:5]
-        b = self._bu[act]
-        if low_pos is not None:
-            b[low_pos] = self._lower[low_idx]
-        zp, _info = _dgetrs(lu, piv, b)
-        tol = 1e-12 * (1.0 + max(map(abs, b.tolist())))  # = abs(b).max(), in floats
-        # rows G z <= h, then the finite simple bounds (the infinite ones cannot be violated)
+    def _rhs(self, entry: _ActiveSet) -> Array:
+        """The active constraints' right-hand side for the current h (a new array)."""
+        b = self._bu[entry.act]
+        if entry.low_pos is not None:
+            b[entry.low_pos] = self._lower[entry.low_idx]
+        return b
+
+    def _feasible(self, zp: Array, b: Array) -> bool:
+        """Whether zp is feasible to 1e-12 relative to the scale 1 + max|b| of the active
+        right-hand side b."""
         w = self.G @ zp
         np.subtract(w, self._h_rows, out=w)
+        tol = 1e-12 * (1.0 + max(map(abs, b.tolist())))
         if _max_reduce(w) > tol:
-            return None
+            return False
         if self._bounds_f:  # few finite bounds: plain floats (the same IEEE operations)
             zl = zp.tolist()
             for i, lo, hi in self._bounds_f:
                 if zl[i] - hi > tol or lo - zl[i] > tol:
-                    return None
-        return np.asarray(zp, dtype=float)
+                    return False
+        return True
 
-    def _active_set(self, lam: Array) -> tuple[Any, ...] | None:
-        """The part of :meth:`_polish` fixed by the active set of DAQP's multipliers ``lam``:
-        (rows, positions and rows at a lower bound, LU and pivots of G_act, certified,
-        unique), or None when the set is not a vertex or is singular."""
+    def _vertex(self, entry: _ActiveSet) -> Array | None:
+        """The vertex of an active set for the current right-hand side, or None if it is
+        not feasible to 1e-12 (relative)."""
+        b = self._rhs(entry)
+        zp, _info = _dgetrs(entry.lu, entry.piv, b)
+        return np.asarray(zp, dtype=float) if self._feasible(zp, b) else None
+
+    def _face_point(self, entry: _ActiveSet, z: Array) -> Array | None:
+        """DAQP's point projected onto the affine hull of an optimal face, or None if the
+        projection is not feasible to 1e-12 (relative)."""
+        b = self._rhs(entry)
+        Ga = self._Gfull[entry.act]
+        zp = z + Ga.T @ scipy.linalg.cho_solve(entry.cho, b - Ga @ z)
+        return np.asarray(zp, dtype=float) if self._feasible(zp, b) else None
+
+    def _active_set(self, lam: Array) -> _ActiveSet | None:
+        """The part of :meth:`_polish` fixed by the active set of DAQP's multipliers
+        ``lam``, or None when the set is singular or its multipliers do not certify an
+        optimum."""
         act = lam.nonzero()[0]
-        if act.size != self._nb:
+        nb = self._nb
+        if act.size > nb or act.size == 0:
             return None
         Ga = self._Gfull[act]
         low = lam[act] < 0  # active at a lower bound (lam < 0 in DAQP's convention)
+        sgn = np.where(low, -1.0, 1.0)
+        low_pos = np.flatnonzero(low) if low.any() else None
+        low_idx = act[low] if low.any() else None
+        if act.size < nb:
+            # a face: the multipliers by least squares, G_act^T mu = -c, certified only if
+            # the residual vanishes (to 1e-10) and the signs are right
+            try:
+                cho = scipy.linalg.cho_factor(Ga @ Ga.T)
+            except np.linalg.LinAlgError:
+                return None
+            mu = scipy.linalg.cho_solve(cho, Ga @ self._negc)
+            res = float(np.abs(Ga.T @ mu - self._negc).max())
+            ms = float((mu * sgn).min())
+            if res > 1e-10 * (1.0 + float(np.abs(self.c).max())) or ms < -1e-10:
+                return None
+            return _ActiveSet(
+                act=act, low_pos=low_pos, low_idx=low_idx, cho=cho, face=True, ok=True
+            )
         lu, piv, info = _dgetrf(Ga)  # LAPACK directly, one LU for both systems
         if info != 0:
             return None
         mu, info = _dgetrs(lu, piv, self._negc, trans=1)  # G_act^T mu = -c
         # signs of optimality: mu >= 0 on upper bounds, <= 0 on lower bounds; strictly
         # complementary (every active multiplier away from 0): the unique minimizer
-        ms = float((mu * np.where(low, -1.0, 1.0)).min())
-        low_pos = np.flatnonzero(low) if low.any() else None
-        low_idx = act[low] if low.any() else None
-        return act, low_pos, low_idx, lu, piv, ms >= -1e-10, ms > 1e-9
+        ms = float((mu * sgn).min())
+        e = _ActiveSet(
+            act=act,
+            low_pos=low_pos,
+            low_idx=low_idx,
+            lu=lu,
+            piv=piv,
+            face=False,
+            ok=ms >= -1e-10,
+            unique=ms > 1e-9,
+            margin=ms >= REUSE_DUAL,
+        )
+        if self._param is not None:
+            # the vertex on its critical region: z = Z0 + Z1 x, from b_act = b0 + Bx x
+            b0 = self._bfull0[act]
+            if low_pos is not None:
+                b0[low_pos] = self._lfull0[low_idx]
+                Bxa = self._Bx[act].copy()
+                Bxa[low_pos] = 0.0  # a lower bound of a variable does not depend on x
+            else:
+                Bxa = self._Bx[act]
+            Z0, _ = _dgetrs(lu, piv, b0)
+            Z1, _ = _dgetrs(lu, piv, np.ascontiguousarray(Bxa))
+            # the residuals of the check rows, Gc z - hc: R0 + R1 x, with the active rows
+            # (zero, but for rounding) set far below any tolerance
+            R0 = self._Gc @ Z0 - self._hc0
+            R1 = self._Gc @ Z1 - self._Hc
+            done = [
+                self._check_low[i] if is_low else self._check_of[i]
+                for i, is_low in zip(act.tolist(), low.tolist(), strict=True)
+                if (self._check_low if is_low else self._check_of).get(i) is not None
+            ]
+            R0[done] = -_BIG
+            R1[done] = 0.0
+            c_ = np.ascontiguousarray
+            e.affine = (c_(R1), c_(R0), c_(Z1), c_(Z0))
+        return e
 
     def solve_cold(self, h: Array) -> tuple[Array, int]:
         """The same LP solved from scratch by HiGHS: the confirmation of a fast solver's

@@ -202,7 +202,11 @@ class InterpolationControl(InPlaceViews):
         lb[-1], ub[-1] = 0.0, 1.0
         c = np.zeros(n + 1)
         c[-1] = 1.0
-        self._lp = StepLP(c, G, lb, ub, solver)
+        # h(x) = [0; g_o] + [0; -F_o] x: a parametric LP (StepLP's polish is affine in x)
+        nN = FN.shape[0]
+        h0 = np.concatenate([np.zeros(nN), go])
+        Hx = np.vstack([np.zeros((nN, n)), -Fo])
+        self._lp = StepLP(c, G, lb, ub, solver, h0=h0, Hx=Hx)
         self._h = np.zeros(G.shape[0])  # right-hand side: [0; g_o - F_o x], tail filled per step
         self._h_tail = self._h[FN.shape[0] :]
         self._views = {"_h_tail": ("_h", slice(FN.shape[0], None))}
@@ -235,7 +239,7 @@ class InterpolationControl(InPlaceViews):
         if gam > 1 + self.tol:
             raise _outside(x_, gam, "C_N")
         np.subtract(self._go, Fox, out=self._h_tail)
-        z, _, flag = self._lp.solve(self._h)  # a fast solver's "infeasible" is confirmed cold
+        z, _, flag = self._lp.solve(self._h, x_)  # a fast solver's "infeasible": confirmed cold
         # gauge <= 1 + tol proves (r_v, c) = (x, 1) feasible: if both solvers still fail
         # (x on the boundary, where the LP's feasible set is the single point c = 1), use it
         c_star = min(1.0, max(0.0, float(z[self.n]))) if flag == 1 else 1.0
@@ -360,9 +364,19 @@ class ImprovedInterpolationControl(InPlaceViews):
         lb = np.full(nz, -np.inf)
         ub = np.full(nz, np.inf)
         lb[-1], ub[-1] = 0.0, 1.0
-        self._lp = StepLP(c, G, lb, ub, solver)
-        self._go_tol = go * (1.0 + OMEGA_TOL)
         nF = FN.shape[0]
+        # h(x) = h0 + Hx x, a parametric LP (StepLP's polish is affine in x): lifted
+        # [0; g_o] + [0; -F_o] x, Minkowski [0; g_o; g_u] + [-F_N,x A; 0; 0] x
+        if variant == "lifted":
+            h0 = np.concatenate([np.zeros(nF), go])
+            Hx = np.vstack([np.zeros((nF, n)), -Fo])
+        else:
+            h0 = np.concatenate([np.zeros(nF), go, self._gu])
+            Hx = np.vstack([-self._FNxA, np.zeros((Fo.shape[0] + self._gu.shape[0], n))])
+        # the last vertex is reused where x stays strictly inside its region: the same bits,
+        # without DAQP, measured faster for the lifted LP only (see StepLP)
+        self._lp = StepLP(c, G, lb, ub, solver, reuse_vertex=variant == "lifted", h0=h0, Hx=Hx)
+        self._go_tol = go * (1.0 + OMEGA_TOL)
         if variant == "lifted":
             self._h = np.zeros(nF + Fo.shape[0])
             where = slice(nF, None)
@@ -438,7 +452,7 @@ class ImprovedInterpolationControl(InPlaceViews):
         else:
             np.matmul(self._FNxA, x_, out=self._h_var)  # [-F_N,x A x; g_o; g_u]
             np.negative(self._h_var, out=self._h_var)
-        z, _, flag = self._lp.solve(h)  # DAQP's "infeasible" is confirmed cold by HiGHS
+        z, _, flag = self._lp.solve(h, x_)  # DAQP's "infeasible" is confirmed cold by HiGHS
         if flag == 1:
             c_star = min(1.0, max(0.0, float(z[-1])))
         else:

@@ -268,7 +268,16 @@ class MinkowskiControl(InPlaceViews):
         c = np.zeros(m + 1)
         c[-1] = 1.0
         self.n, self.m, self.tol, self.tie_break = n, m, tol, tie_break
-        self._lp = StepLP(c, G, lb, ub, solver)
+        # h(x) = [-margins; g_u] + [-F A; 0] x: a parametric LP (StepLP's polish is affine)
+        self._lp = StepLP(
+            c,
+            G,
+            lb,
+            ub,
+            solver,
+            h0=np.concatenate([-self._margin, gu]),
+            Hx=np.vstack([-self._FA, np.zeros((gu.shape[0], n))]),
+        )
         # tie-break LPs, over the same rows and lambda <= lambda* + 1e-9
         Gt = np.vstack([G, np.eye(m + 1)[-1:]])
         if tie_break == "max_norm":  # maximize +-u_k
@@ -294,7 +303,7 @@ class MinkowskiControl(InPlaceViews):
         np.matmul(self._FA, x_, out=hv)
         np.negative(hv, out=hv)
         np.subtract(hv, self._margin, out=hv)
-        z, _, flag = self._lp.solve(h)
+        z, _, flag = self._lp.solve(h, x_)
         if flag != 1:  # the message is only formatted on failure (it costs more than the LP)
             self._lp.require(flag, f"Minkowski control LP (C.1/C.2) at x = {x_}")
         u, lam = z[: self.m], float(z[self.m])
