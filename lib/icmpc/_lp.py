@@ -50,6 +50,10 @@ class LPResult:
     status: Literal["optimal", "infeasible", "unbounded"]
     x: NDArray[np.float64] | None
     fun: float
+    #: when optimal, HiGHS' duals: of the rows (A_ub, then A_eq) and of the variables'
+    #: bounds (reduced costs), in HiGHS' sign convention (c - A^T y = reduced costs)
+    row_dual: NDArray[np.float64] | None = None
+    col_dual: NDArray[np.float64] | None = None
 
 
 def solve_lp(
@@ -104,8 +108,15 @@ def solve_lp(
     status = h.getModelStatus()
     S = highspy.HighsModelStatus
     if status == S.kOptimal:
-        x = np.array(h.getSolution().col_value, dtype=float)
-        return LPResult("optimal", x, float(c @ x))
+        sol = h.getSolution()
+        x = np.array(sol.col_value, dtype=float)
+        return LPResult(
+            "optimal",
+            x,
+            float(c @ x),
+            np.array(sol.row_dual, dtype=float),
+            np.array(sol.col_dual, dtype=float),
+        )
     if status == S.kInfeasible:
         return LPResult("infeasible", None, float("inf"))
     if status == S.kUnbounded:

@@ -360,7 +360,13 @@ class StepLP(InPlaceViews):
                 # multipliers do not certify, even cold: decided cold by HiGHS
                 self.fallbacks += 1
                 self._guess = None
-                z, flag = self.solve_cold(h)
+                z, flag, lam = self._highs(h)
+                if flag == 1 and lam is not None:
+                    # HiGHS' vertex and duals, polished like DAQP's: a certified unique
+                    # vertex is then the same point, to the bit, as a warm DAQP solve
+                    zp, certified = self._polish(z, lam, x, scale)
+                    if certified:
+                        z = zp
         else:
             self.last_unique = False
             z, flag = self.solve_cold(h)
@@ -554,18 +560,28 @@ class StepLP(InPlaceViews):
     def solve_cold(self, h: Array) -> tuple[Array, int]:
         """The same LP solved from scratch by HiGHS: the confirmation of a fast solver's
         "infeasible" (or failure) before it becomes a verdict. Returns (z, exit flag)."""
+        z, flag, _ = self._highs(h)
+        return z, flag
+
+    def _highs(self, h: Array) -> tuple[Array, int, Array | None]:
+        """:meth:`solve_cold` with the multipliers in DAQP's convention (bounds, then rows;
+        positive at an upper bound, negative at a lower one; zero below 1e-12), or None."""
         hs = _lp._solver()
         for opt in _TIGHT:  # HiGHS' 1e-7 defaults would let c be off by ~1e-8 on a boundary
             hs.setOptionValue(opt, 1e-10)
         try:
             res = solve_lp(self.c, self.G, h, lb=self.lb, ub=self.ub)
         except SolverError:  # e.g. HiGHS' status "Unknown" on a degenerate boundary LP
-            return np.zeros(self._nb), -3
+            return np.zeros(self._nb), -3, None
         finally:
             for opt in _TIGHT:
                 hs.setOptionValue(opt, 1e-7)
         flag = 1 if res.status == "optimal" else (-1 if res.status == "infeasible" else -3)
-        return (res.x if res.x is not None else np.zeros(self._nb)), flag
+        lam = None
+        if res.row_dual is not None and res.col_dual is not None:
+            lam = -np.concatenate([res.col_dual, res.row_dual])
+            lam[np.abs(lam) <= 1e-12] = 0.0
+        return (res.x if res.x is not None else np.zeros(self._nb)), flag, lam
 
     def require(self, flag: int, what: str) -> None:
         if flag == -1:
@@ -584,9 +600,20 @@ class StepQP(InPlaceViews):
 
     Used to break ties between the many optimal points of a per-step LP (the interpolation
     LPs): the minimizer of a strictly convex cost over the LP's optimal face (slightly
-    widened) is unique, so the same state gives the same input whatever was solved before,
-    to the solver's tolerance. DAQP keeps one workspace (warm start from the last active set,
-    which cannot change a unique minimizer); a failure is retried cold once."""
+    widened) is unique. DAQP keeps one workspace (warm start from the last active set); a
+    failure is retried cold once. DAQP's point is then polished: the KKT system of its
+    active set,
+
+    .. math::
+
+        \begin{bmatrix} H & G_A^T \\ G_A & 0 \end{bmatrix}
+        \begin{bmatrix} z \\ \mu \end{bmatrix} = \begin{bmatrix} -f \\ h_A \end{bmatrix},
+
+    is solved (its factorization kept per active set) and the solution replaces DAQP's when
+    it is feasible to 1e-12 (relative) with :math:`\mu \ge -10^{-10}`: so the minimizer
+    does not carry the warm start's path in its last digits (DAQP's own point differs by up
+    to its tolerance, ~1e-10, with the start), and the same state gives the same input
+    whatever was solved before."""
 
     _unpicklable = ("_model",)
 
@@ -596,6 +623,7 @@ class StepQP(InPlaceViews):
         self._lower = np.full(self.G.shape[0], -_BIG)
         self._model: daqp.Model | None = None
         self._views = {}  # none; the DAQP model is rebuilt in a copy
+        self._kkt: dict[bytes, tuple[NDArray[np.intp], Array, NDArray[np.int32]] | None] = {}
 
     def _setup(self, f: Array, h: Array) -> daqp.Model:
         model = daqp.Model()
@@ -614,11 +642,43 @@ class StepQP(InPlaceViews):
                 self._model = self._setup(f, h)
             else:
                 self._model.update(f=f, bupper=h)
-            z, _, flag, _ = self._model.solve()
+            z, _, flag, info = self._model.solve()
             if int(flag) in (1, 2):
-                return np.asarray(z, dtype=float), 1
+                return self._polish(np.asarray(z, dtype=float), info["lam"], f, h), 1
             self._model = None
         return np.zeros(self.H.shape[0]), int(flag)
+
+    def _polish(self, z: Array, lam: Array, f: Array, h: Array) -> Array:
+        """The KKT solution of DAQP's active set (see the class docstring), or DAQP's z if
+        it does not certify."""
+        key = (lam != 0).tobytes()
+        entry = self._kkt.get(key, _MISSING)
+        if entry is _MISSING:
+            act = lam.nonzero()[0]
+            nz, na = self.H.shape[0], act.size
+            K = np.zeros((nz + na, nz + na))
+            K[:nz, :nz] = self.H
+            Ga = self.G[act]
+            K[:nz, nz:] = Ga.T
+            K[nz:, :nz] = Ga
+            lu, piv, info = _dgetrf(K)
+            entry = None if info != 0 else (act, lu, piv)
+            if len(self._kkt) >= _POLISH_CACHE:
+                self._kkt.clear()
+            self._kkt[key] = entry
+        if entry is None:
+            return z
+        act, lu, piv = entry
+        hA = h[act]
+        sol, _ = _dgetrs(lu, piv, np.concatenate([-f, hA]))
+        nz = self.H.shape[0]
+        zp, mu = sol[:nz], sol[nz:]
+        if mu.size and float(mu.min()) < -1e-10:
+            return z
+        tol = 1e-12 * (1.0 + max(map(abs, hA.tolist()), default=0.0))
+        if self.G.shape[0] and float(_max_reduce(self.G @ zp - h)) > tol:
+            return z
+        return np.asarray(zp, dtype=float)
 
 
 class InputSet:

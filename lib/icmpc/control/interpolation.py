@@ -169,8 +169,8 @@ class InterpolationControl(InPlaceViews):
     Reliability on the boundary of :math:`C_N`. There the LP's feasible set shrinks to the
     single point :math:`(r_v, c) = (x, 1)`, and a warm-started solver may call it
     infeasible. So: (i) the verdict "outside" comes only from the gauge
-    :math:`\max_j F_{N,j} x / g_{N,j} > 1 + tol`, which also proves :math:`(x, 1)` feasible
-    otherwise; (ii) DAQP's optimum is certified by its own multipliers, and anything it does
+    :math:`\max_j F_{N,j} x / g_{N,j} > 1 + tol`, asked when the LP fails (a certified LP
+    optimum proves x in :math:`C_N`), which also proves :math:`(x, 1)` feasible otherwise; (ii) DAQP's optimum is certified by its own multipliers, and anything it does
     not certify is solved cold by HiGHS; (iii) the optimal face (often a segment of splits)
     is reduced to one point by a strictly convex QP (:meth:`_split`), so the same state gives
     the same input whatever was solved before; (iv) the input is returned inside U exactly
@@ -235,11 +235,14 @@ class InterpolationControl(InPlaceViews):
         if (Fox <= self._go_tol).all():
             u = self.inputs.admissible(self.K @ x_)
             return ic_result(u, time.perf_counter() - t0, 0.0, 0.0 * x_, x_)
-        gam = float((self._FgN @ x_).max())
-        if gam > 1 + self.tol:
-            raise _outside(x_, gam, "C_N")
         np.subtract(self._go, Fox, out=self._h_tail)
         z, _, flag = self._lp.solve(self._h, x_)  # a fast solver's "infeasible": confirmed cold
+        if flag != 1:
+            # a certified LP optimum proves x in C_N (x = r_v + r_o, r_v in c C_N, r_o in
+            # (1 - c) Omega, Omega in C_N); only a failed LP needs the gauge's verdict
+            gam = float((self._FgN @ x_).max())
+            if gam > 1 + self.tol:
+                raise _outside(x_, gam, "C_N")
         # gauge <= 1 + tol proves (r_v, c) = (x, 1) feasible: if both solvers still fail
         # (x on the boundary, where the LP's feasible set is the single point c = 1), use it
         c_star = min(1.0, max(0.0, float(z[self.n]))) if flag == 1 else 1.0
