@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import ctypes
 import functools
+import hashlib
 import math
 import time
 from dataclasses import dataclass
@@ -394,8 +395,27 @@ class MPC:
 class _CondensedQP:
     r"""The condensed QP of a constrained linear MPC over one prediction model:
     :math:`\min_u \tfrac12 u^T H u + (F x_0)^T u` s.t. :math:`G u \le h_0 + E x_0`, the
-    cost's constant :math:`x_0^T J_0 x_0`, and the first block of :math:`\Phi`, :math:`\Gamma`
-    (for the nominal prediction)."""
+    cost's constant :math:`x_0^T J_0 x_0`, and the same QP in the form DAQP solves per step.
+
+    That form shifts the variable by the unconstrained minimizer,
+    :math:`u = w - K x_0` with :math:`K = H^{-1} F`:
+
+    .. math::
+
+        \min_w \tfrac12 w^T H w \quad \text{s.t.} \quad
+        l_b + K x_0 \le w_{simple} \le u_b + K x_0,\quad
+        A w \le h_{0,A} + (E_A + A K) x_0,
+
+    the same minimizer (shifted) and the cost
+    :math:`\tfrac12 u^T H u + x_0^T F^T u = \tfrac12 w^T H w - \tfrac12 x_0^T F^T K x_0`.
+    With no linear term, DAQP's update of the bounds is a copy (it skips the product
+    :math:`d = b + M R^{-T} f` over every row, the bulk of a step). When U is a box, its
+    :math:`N m` rows of G are DAQP's simple bounds on w (the first :math:`N m` constraints)
+    and ``A`` holds the state and terminal rows only (for :class:`LinearMPC`, only those that
+    can be active: :func:`_irredundant_rows`). Everything that changes with
+    :math:`x_0` is one product ``Mx @ x0 + c``: the upper bounds (``n_con`` of them), the
+    lower bounds, :math:`K x_0` and :math:`J_0' x_0`, :math:`J_0' = J_0 - \tfrac12 F^T K`
+    (the cost is :math:`\tfrac12 w^T H w + x_0^T J_0' x_0`)."""
 
     H: Array
     F: Array
@@ -406,14 +426,78 @@ class _CondensedQP:
     Gn: Array  # G with rows normalized (phase 1)
     row_norm: Array
     lower: Array  # -inf (as DAQP's large number) for every row: one-sided constraints
+    A: Array  # DAQP's general rows (G without the input rows when they are simple bounds)
+    Mx: Array  # [upper; lower; K; J0'] as linear maps of x0
+    c: Array  # and their constants
+    Hh: Array  # H / 2, for the cost
+    n_con: int  # DAQP's constraints: simple bounds then the rows of A
+
+
+_IRREDUNDANT: dict[str, NDArray[np.intp]] = {}  # _irredundant_rows' answers, by digest
+
+
+def _irredundant_rows(
+    Gn: Array,
+    hn: Array,
+    En: Array,
+    k: int,
+    ubox: tuple[Array, Array] | None,
+    Fx: Array,
+    gx: Array,
+) -> NDArray[np.intp]:
+    r"""The state and terminal rows (``Gn[k:]``, as indices from k) that the QP needs.
+
+    The constraints :math:`G_j u \le h_j + E_j x_0` (rows normalized) are taken jointly in
+    :math:`(u, x_0)`, with :math:`x_0` in ``Fx x0 <= gx`` (X with the controller's own
+    tolerance: every state it accepts) and the first k rows (the inputs; with ``ubox``
+    the bounds :math:`l_b \le u \le u_b` instead). A row i of the rest is dropped when the
+    LP (HiGHS)
+
+    .. math::
+
+        \max_{u, x_0}\ G_i u - E_i x_0 \quad \text{s.t. the rows kept so far but } i
+
+    is at most :math:`h_i - 10^{-6}` (a margin far above HiGHS' tolerances): then the row
+    holds strictly wherever the others do, the feasible set of every :math:`x_0` is
+    unchanged and so is the QP's unique minimizer. Dropping row by row keeps this for the
+    final set (each dropped row holds on the set that was left, which has the same points).
+    Answers are kept by the digest of the data (a controller built again, as in the study's
+    runs, does not redo its LPs)."""
+    key = hashlib.sha256(
+        b"".join(
+            a.tobytes() for a in (Gn, hn, En, Fx, gx, np.array([k], dtype=float), *(ubox or ()))
+        )
+    ).hexdigest()
+    hit = _IRREDUNDANT.get(key)
+    if hit is not None:
+        return hit.copy()
+    nu, n = Gn.shape[1], En.shape[1]
+    # rows over (u, x0): G u - E x0 <= h, and Fx x0 <= gx
+    rows = np.hstack([Gn, -En])
+    X_rows = np.hstack([np.zeros((Fx.shape[0], nu)), Fx])
+    lb = np.r_[np.full(nu, -np.inf) if ubox is None else ubox[0], np.full(n, -np.inf)]
+    ub = np.r_[np.full(nu, np.inf) if ubox is None else ubox[1], np.full(n, np.inf)]
+    keep = np.ones(Gn.shape[0], dtype=bool)
+    if ubox is not None:
+        keep[:k] = False  # the bounds stand for them
+    for i in range(k, Gn.shape[0]):
+        keep[i] = False
+        res = solve_lp(-rows[i], np.vstack([rows[keep], X_rows]), np.r_[hn[keep], gx], lb=lb, ub=ub)
+        keep[i] = not (res.status == "optimal" and -res.fun <= hn[i] - 1e-6)
+    out = np.flatnonzero(keep[k:])
+    if len(_IRREDUNDANT) >= 64:
+        _IRREDUNDANT.clear()
+    _IRREDUNDANT[key] = out
+    return out.copy()
 
 
 class _ConstrainedMPC(InPlaceViews):
     """What :class:`LinearMPC` and :class:`TrackingMPC` share: validation of the weights and
     sets, the condensing of a model stack (A_t, B_t) with its constraints, and the solve with
     its phase-1 confirmation. One DAQP workspace (a C object: set up again in a copy) is
-    kept across steps: per step only f and the bounds change, or, when the prediction model
-    changes (MPC2 on the figure eight), H and G too, warm-started from the last active set."""
+    kept across steps: per step only the bounds change (the QP in the shifted form of
+    :class:`_CondensedQP`), or, when the prediction model changes (MPC2 on the figure eight),
+    H and A too, warm-started from the last active set."""
 
     _unpicklable = ("_ws",)
 
@@ -462,10 +546,26 @@ class _ConstrainedMPC(InPlaceViews):
         self._hu = np.tile(gu, self.N)
         self._hx = np.tile(gx, self.N)
         self._Eu = np.zeros((self.N * Fu.shape[0], n))
+        # U a box: its rows become DAQP's simple bounds on each input (the same constraints:
+        # the rows are unit vectors after normalization, so the bounds are g_u itself)
+        box = self.inputs._box
+        self._ubox: tuple[Array, Array] | None = None
+        if box is not None and np.isfinite(box[0]).all() and np.isfinite(box[1]).all():
+            self._ubox = (np.tile(box[0], self.N), np.tile(box[1], self.N))
+        # X a box: its test in plain floats (a row +-e_k of F_x gives +-x_k exactly, as the
+        # product F_x x does), else the product
+        self._xrows: list[tuple[int, float, float]] | None = None
+        if np.all((np.abs(Fx) > 0).sum(axis=1) == 1) and np.all(np.abs(Fx).max(axis=1) == 1):
+            self._xrows = [
+                (int(np.flatnonzero(row)[0]), float(row[np.flatnonzero(row)[0]]), float(t))
+                for row, t in zip(Fx, self._gx_tol, strict=True)
+            ]
         return Q_, R_
 
-    def _condensed(self, As: Array, Bs: Array, P: Array) -> _CondensedQP:
-        """The QP of the prediction x_{t+1} = A_t x_t + B_t u_t, t = 0..N-1 (A_t = As[t])."""
+    def _condensed(self, As: Array, Bs: Array, P: Array, reduce: bool = False) -> _CondensedQP:
+        """The QP of the prediction x_{t+1} = A_t x_t + B_t u_t, t = 0..N-1 (A_t = As[t]).
+        ``reduce``: DAQP's form without the state and terminal rows that can never be
+        active (:func:`_irredundant_rows`: one LP per row, for a model condensed once)."""
         n, N = self.n, self.N
         Phi, Gam = condense_loop(As, Bs)
         Qbar = self._Qbar0.copy()
@@ -487,16 +587,46 @@ class _ConstrainedMPC(InPlaceViews):
         G = np.vstack(rows_G)
         nr = np.linalg.norm(G, axis=1)
         nr[nr == 0] = 1.0
+        H = 0.5 * (H + H.T)
+        F = 2.0 * Gam.T @ Qbar @ Phi
+        h0 = np.concatenate(rows_h)
+        E = np.vstack(rows_E)
+        J0 = Phi.T @ Qbar @ Phi + self.Q
+        # DAQP's form (see _CondensedQP): u = w - K x0, the input rows as simple bounds
+        K = scipy.linalg.cho_solve(scipy.linalg.cho_factor(H), F)
+        Nm = N * self.m
+        k = self._Gu.shape[0]  # the input rows come first
+        rest = np.arange(k, G.shape[0])
+        if reduce:
+            rest = k + _irredundant_rows(
+                G / nr[:, None], h0 / nr, E / nr[:, None], k, self._ubox, self._Fx, self._gx_tol
+            )
+        if self._ubox is not None:
+            A, hA, EA = G[rest], h0[rest], E[rest]
+            up_M, up_c = [K, EA + A @ K], [self._ubox[1], hA]
+            lo_M, lo_c = [K, np.zeros_like(EA)], [self._ubox[0], np.full(A.shape[0], -1e30)]
+        else:
+            sel = np.r_[np.arange(k), rest]
+            A = G[sel]
+            up_M, up_c = [E[sel] + A @ K], [h0[sel]]
+            lo_M, lo_c = [np.zeros_like(E[sel])], [np.full(A.shape[0], -1e30)]
+        J0s = J0 - 0.5 * (F.T @ K)
+        n_con = sum(len(c) for c in up_c)
         return _CondensedQP(
-            H=0.5 * (H + H.T),
-            F=2.0 * Gam.T @ Qbar @ Phi,
+            H=H,
+            F=F,
             G=G,
-            h0=np.concatenate(rows_h),
-            E=np.vstack(rows_E),
-            J0=Phi.T @ Qbar @ Phi + self.Q,
+            h0=h0,
+            E=E,
+            J0=J0,
             Gn=G / nr[:, None],
             row_norm=nr,
             lower=np.full(G.shape[0], -1e30),
+            A=np.ascontiguousarray(A),
+            Mx=np.ascontiguousarray(np.vstack([*up_M, *lo_M, K, 0.5 * (J0s + J0s.T)])),
+            c=np.concatenate([*up_c, *lo_c, np.zeros(Nm + n)]),
+            Hh=0.5 * H,
+            n_con=n_con,
         )
 
     def _phase1(self, qp: _CondensedQP, x: Array) -> tuple[float, Array]:
@@ -520,43 +650,63 @@ class _ConstrainedMPC(InPlaceViews):
             return False
         return self._phase1(qp, x)[0] <= tol
 
-    def _qp_solve(self, qp: _CondensedQP, f: Array, h: Array) -> tuple[Array, float | None, int]:
-        """DAQP on the kept workspace (warm-started from the last active set; the minimizer
-        of this strictly convex QP is unique, so the start changes the path, not the point,
-        up to the solver's tolerance); a failure is retried cold once."""
-        for attempt in range(2):
-            ws, model = self._ws, None
-            if ws is not None and attempt == 0:
-                model = ws[0]
-                if ws[1] is qp:  # the same QP: only f and the bounds
-                    ok = model.update(f=f, bupper=h)
-                else:  # another prediction model, the same shapes
-                    ok = model.update(H=qp.H, f=f, A=qp.G, bupper=h)
-                    ws[1] = qp
-                if ok < 0:
-                    model = None
-            if model is None:
-                model = daqp.Model()
-                model.settings = {"primal_tol": 1e-10}
-                ok, _ = model.setup(qp.H, f, qp.G, h, qp.lower)
-                if ok < 0:  # e.g. infeasible already at the set-up: the phase-1 LP decides
-                    self._ws = None
-                    return np.zeros(qp.H.shape[0]), None, int(ok)
-                self._ws = [model, qp]
-            z, fval, flag, _ = model.solve()
-            if int(flag) in (1, 2):  # fval = z'Hz/2 + f'z
-                return np.asarray(z, dtype=float), float(fval), int(flag)
-        return np.asarray(z, dtype=float), None, int(flag)
+    def _qp_solve(self, qp: _CondensedQP, up: Array, lo: Array) -> tuple[Array, int]:
+        """DAQP on the kept workspace, the QP in its shifted form (no linear term: the bounds
+        ``up``, ``lo`` of :class:`_CondensedQP`), warm-started from the last active set (the
+        minimizer of this strictly convex QP is unique, so the start changes the path, not
+        the point, up to the solver's tolerance); a failure is retried cold once. Returns
+        the shifted minimizer w and DAQP's flag."""
+        ws = self._ws
+        if ws is not None:
+            model = ws[0]
+            if ws[1] is qp:  # the same QP: only the bounds
+                ok = model.update(bupper=up, blower=lo)
+            elif ws[1].A.shape == qp.A.shape:  # another prediction model, the same shapes
+                ok = model.update(H=qp.H, A=qp.A, bupper=up, blower=lo)
+                ws[1] = qp
+            else:
+                ok = -1
+            if ok >= 0:
+                w, _, flag, _ = model.solve()
+                if flag == 1 or flag == 2:
+                    return w, int(flag)
+        model = daqp.Model()  # cold: a new workspace
+        model.settings = {"primal_tol": 1e-10}
+        ok, _ = model.setup(qp.H, None, qp.A, up, lo)
+        if ok < 0:  # e.g. infeasible already at the set-up: the phase-1 LP decides
+            self._ws = None
+            return np.zeros(qp.H.shape[0]), int(ok)
+        self._ws = [model, qp]
+        w, _, flag, _ = model.solve()
+        return w, int(flag)
+
+    def _outside_X(self, x: Array, xs: list[float]) -> bool:
+        """Whether x (``xs``: the same as floats) violates a row of X beyond ``_gx_tol``."""
+        rows = self._xrows
+        if rows is None:
+            return bool((self._Fx @ x > self._gx_tol).any())
+        return any(s * xs[k] > t for k, s, t in rows)
 
     def _solve(self, qp: _CondensedQP, x: Array, t0: float) -> MPCResult:
+        """The MPC's input at the checked state x (read only): the QP in DAQP's form of
+        :class:`_CondensedQP` (its data from one product with x), and on a failure of DAQP
+        the phase-1 LP's verdict on the original form."""
         who = self._who
-        if (self._Fx @ x > self._gx_tol).any():
+        xs = x.tolist()
+        if self._outside_X(x, xs):
             raise InfeasibleError(f"{who}: x = {np.array2string(x, precision=4)} is outside X")
-        h = qp.h0 + qp.E @ x
-        f = qp.F @ x
-        z, fval, flag = self._qp_solve(qp, f, h)
+        v = qp.Mx.dot(x)  # ndarray.dot: the same product as @, with less call overhead
+        v += qp.c
+        nc, Nm = qp.n_con, qp.H.shape[0]
+        w, flag = self._qp_solve(qp, v[:nc], v[nc : 2 * nc])
         status = "optimal"
-        if int(flag) not in (1, 2):
+        if flag in (1, 2):
+            z = w - v[2 * nc : 2 * nc + Nm]
+            jx = v[2 * nc + Nm :].tolist()  # J0' x: x' J0' x in plain floats
+            cost = float(qp.Hh.dot(w).dot(w)) + sum(a * b for a, b in zip(xs, jx, strict=True))
+        else:  # the slow path, on the QP's original form
+            f = qp.F @ x
+            h = qp.h0 + qp.E @ x
             t_feas, z_feas = self._phase1(qp, x)
             if t_feas > 1e-9:
                 raise InfeasibleError(
@@ -571,11 +721,8 @@ class _ConstrainedMPC(InPlaceViews):
             if int(flag) not in (1, 2):
                 z, status = z_feas, "feasible"
             z = np.asarray(z, dtype=float)
-            fval = float(z @ (0.5 * (qp.H @ z) + f))
-        if fval is None:
-            fval = float(z @ (0.5 * (qp.H @ z) + f))
+            cost = float(z @ (0.5 * (qp.H @ z) + f)) + float(x @ (qp.J0 @ x))
         u = self.inputs.admissible(z[: self.m].copy())
-        cost = fval + float(x @ (qp.J0 @ x))
         return fast_result(
             MPCResult,
             u=u,
@@ -630,7 +777,10 @@ class LinearMPC(_ConstrainedMPC):
         self.P = _terminal_cost(who, A_, B_, Q_, R_, P)
         N = self.N
         self._qp = self._condensed(
-            np.broadcast_to(A_, (N, n, n)).copy(), np.broadcast_to(B_, (N, n, m)).copy(), self.P
+            np.broadcast_to(A_, (N, n, n)).copy(),
+            np.broadcast_to(B_, (N, n, m)).copy(),
+            self.P,
+            reduce=True,
         )
 
     def is_feasible(self, x: ArrayLike, tol: float = 1e-9) -> bool:
