@@ -423,14 +423,17 @@ class _CondensedQP:
     h0: Array
     E: Array
     J0: Array
-    Gn: Array  # G with rows normalized (phase 1)
-    row_norm: Array
-    lower: Array  # -inf (as DAQP's large number) for every row: one-sided constraints
     A: Array  # DAQP's general rows (G without the input rows when they are simple bounds)
     Mx: Array  # [upper; lower; K; J0'] as linear maps of x0
     c: Array  # and their constants
-    Hh: Array  # H / 2, for the cost
     n_con: int  # DAQP's constraints: simple bounds then the rows of A
+
+
+def _row_norms(G: Array) -> Array:
+    """The Euclidean norms of G's rows, 1 for a zero row (to normalize the rows)."""
+    nr: Array = np.linalg.norm(G, axis=1)
+    nr[nr == 0] = 1.0
+    return nr
 
 
 _IRREDUNDANT: dict[str, NDArray[np.intp]] = {}  # _irredundant_rows' answers, by digest
@@ -540,7 +543,7 @@ class _ConstrainedMPC(InPlaceViews):
         self._gx_tol = gx * (1 + 1e-9) + 1e-12  # x outside X beyond this: refused
         self._terminal = None if terminal is None else terminal.minimal()._normalized[:2]
         # the parts of the QP that do not depend on the prediction model
-        self._Qbar0 = np.kron(np.eye(self.N), Q_)
+        self._Qdiag = np.broadcast_to(Q_, (self.N, n, n)).copy()  # the blocks of Q-bar
         self._Rbar = np.kron(np.eye(self.N), R_)
         self._Gu = np.kron(np.eye(self.N), Fu)
         self._hu = np.tile(gu, self.N)
@@ -563,55 +566,78 @@ class _ConstrainedMPC(InPlaceViews):
         return Q_, R_
 
     def _condensed(self, As: Array, Bs: Array, P: Array, reduce: bool = False) -> _CondensedQP:
-        """The QP of the prediction x_{t+1} = A_t x_t + B_t u_t, t = 0..N-1 (A_t = As[t]).
-        ``reduce``: DAQP's form without the state and terminal rows that can never be
-        active (:func:`_irredundant_rows`: one LP per row, for a model condensed once)."""
-        n, N = self.n, self.N
-        Phi, Gam = condense_loop(As, Bs)
-        Qbar = self._Qbar0.copy()
-        Qbar[-n:, -n:] = P
-        H = 2.0 * (Gam.T @ Qbar @ Gam + self._Rbar)
+        r"""The QP of the prediction x_{t+1} = A_t x_t + B_t u_t, t = 0..N-1 (A_t = As[t]).
+
+        With :math:`Y = [\Gamma\ \Phi]` (:func:`condense_loop`'s matrices side by side, one
+        product per step) and :math:`\bar Q` block diagonal (Q, ..., Q, P), every quadratic
+        term is a block of :math:`Y^T \bar Q Y`: :math:`H = 2(\Gamma^T \bar Q \Gamma +
+        \bar R)`, :math:`F = 2 \Gamma^T \bar Q \Phi`, :math:`J_0 = \Phi^T \bar Q \Phi + Q`;
+        and the state and terminal rows of :math:`G u \le h_0 + E x_0` are :math:`F_x Y`
+        blockwise (G the first Nm columns, -E the last n). ``reduce``: DAQP's form without the
+        state and terminal rows that can never be active (:func:`_irredundant_rows`: one LP
+        per row, for a model condensed once)."""
+        n, N, m = self.n, self.N, self.m
+        Nm = N * m
+        A_, B_ = _check_stack(self._who, As, Bs)
+        Y3 = np.empty((N, n, Nm + n))  # block t: [Gamma_t Phi_t], the rows of x_{t+1}
+        prev = np.zeros((n, Nm + n))
+        prev[:, Nm:] = np.eye(n)
+        for t in range(N):
+            np.matmul(A_[t], prev, out=Y3[t])
+            Y3[t, :, t * m : (t + 1) * m] = B_[t]
+            prev = Y3[t]
+        Qd = self._Qdiag.copy()
+        Qd[-1] = P
+        W = Y3.reshape(N * n, Nm + n).T @ np.matmul(Qd, Y3).reshape(N * n, Nm + n)
+        H = 2.0 * (W[:Nm, :Nm] + self._Rbar)
+        H = 0.5 * (H + H.T)
+        F = 2.0 * W[:Nm, Nm:]
+        J0 = W[Nm:, Nm:] + self.Q
         # constraints G u <= h0 + E x0: inputs, states t = 1..N (block t: Fx times the rows
         # of x_t), terminal
+        k = self._Gu.shape[0]  # the input rows come first
         nx = self._Fx.shape[0]
-        FG = np.matmul(self._Fx, Gam.reshape(N, n, -1)).reshape(N * nx, -1)
-        FP = np.matmul(self._Fx, Phi.reshape(N, n, n)).reshape(N * nx, n)
-        rows_G = [self._Gu, FG]
-        rows_h = [self._hu, self._hx]
-        rows_E = [self._Eu, -FP]
+        nt = 0 if self._terminal is None else self._terminal[0].shape[0]
+        GE = np.empty((k + N * nx + nt, Nm + n))  # [G -E]
+        GE[:k, :Nm] = self._Gu
+        GE[:k, Nm:] = 0.0
+        GE[k : k + N * nx] = np.matmul(self._Fx, Y3).reshape(N * nx, Nm + n)
+        h0 = np.empty(GE.shape[0])
+        h0[:k] = self._hu
+        h0[k : k + N * nx] = self._hx
         if self._terminal is not None:
             Ft, gt = self._terminal
-            rows_G.append(Ft @ Gam[-n:])
-            rows_h.append(gt)
-            rows_E.append(-Ft @ Phi[-n:])
-        G = np.vstack(rows_G)
-        nr = np.linalg.norm(G, axis=1)
-        nr[nr == 0] = 1.0
-        H = 0.5 * (H + H.T)
-        F = 2.0 * Gam.T @ Qbar @ Phi
-        h0 = np.concatenate(rows_h)
-        E = np.vstack(rows_E)
-        J0 = Phi.T @ Qbar @ Phi + self.Q
-        # DAQP's form (see _CondensedQP): u = w - K x0, the input rows as simple bounds
-        K = scipy.linalg.cho_solve(scipy.linalg.cho_factor(H), F)
-        Nm = N * self.m
-        k = self._Gu.shape[0]  # the input rows come first
+            GE[k + N * nx :] = Ft @ Y3[-1]
+            h0[k + N * nx :] = gt
+        G = GE[:, :Nm].copy()
+        E = -GE[:, Nm:]
+        # DAQP's form (see _CondensedQP): u = w - K x0, K = H^{-1} F (Cholesky)
+        c_, info = scipy.linalg.lapack.dpotrf(H)
+        K = scipy.linalg.lapack.dpotrs(c_, F)[0] if info == 0 else np.linalg.solve(H, F)
         rest = np.arange(k, G.shape[0])
         if reduce:
+            nr = _row_norms(G)
             rest = k + _irredundant_rows(
                 G / nr[:, None], h0 / nr, E / nr[:, None], k, self._ubox, self._Fx, self._gx_tol
             )
+        sel = rest if self._ubox is not None else np.r_[np.arange(k), rest]
+        A = G[sel]
+        ns = Nm if self._ubox is not None else 0  # simple bounds
+        nc = ns + A.shape[0]
+        Mx = np.zeros((2 * nc + Nm + n, n))  # [upper; lower; K; J0'] (see _CondensedQP)
+        c = np.zeros(2 * nc + Nm + n)
+        np.matmul(A, K, out=Mx[ns:nc])
+        Mx[ns:nc] += E[sel]
+        c[ns:nc] = h0[sel]
+        c[nc + ns : 2 * nc] = -1e30
         if self._ubox is not None:
-            A, hA, EA = G[rest], h0[rest], E[rest]
-            up_M, up_c = [K, EA + A @ K], [self._ubox[1], hA]
-            lo_M, lo_c = [K, np.zeros_like(EA)], [self._ubox[0], np.full(A.shape[0], -1e30)]
-        else:
-            sel = np.r_[np.arange(k), rest]
-            A = G[sel]
-            up_M, up_c = [E[sel] + A @ K], [h0[sel]]
-            lo_M, lo_c = [np.zeros_like(E[sel])], [np.full(A.shape[0], -1e30)]
+            Mx[:ns] = K
+            Mx[nc : nc + ns] = K
+            c[:ns] = self._ubox[1]
+            c[nc : nc + ns] = self._ubox[0]
+        Mx[2 * nc : 2 * nc + Nm] = K
         J0s = J0 - 0.5 * (F.T @ K)
-        n_con = sum(len(c) for c in up_c)
+        Mx[2 * nc + Nm :] = 0.5 * (J0s + J0s.T)
         return _CondensedQP(
             H=H,
             F=F,
@@ -619,25 +645,22 @@ class _ConstrainedMPC(InPlaceViews):
             h0=h0,
             E=E,
             J0=J0,
-            Gn=G / nr[:, None],
-            row_norm=nr,
-            lower=np.full(G.shape[0], -1e30),
-            A=np.ascontiguousarray(A),
-            Mx=np.ascontiguousarray(np.vstack([*up_M, *lo_M, K, 0.5 * (J0s + J0s.T)])),
-            c=np.concatenate([*up_c, *lo_c, np.zeros(Nm + n)]),
-            Hh=0.5 * H,
-            n_con=n_con,
+            A=A,
+            Mx=Mx,
+            c=c,
+            n_con=nc,
         )
 
     def _phase1(self, qp: _CondensedQP, x: Array) -> tuple[float, Array]:
         """min t s.t. G u <= h + t (rows normalized): t <= 0 iff feasible."""
-        hn = (qp.h0 + qp.E @ x) / qp.row_norm
+        nr = _row_norms(qp.G)
+        hn = (qp.h0 + qp.E @ x) / nr
         Nm = self.N * self.m
         cst = np.zeros(Nm + 1)
         cst[-1] = 1.0
         res = solve_lp(
             cst,
-            np.hstack([qp.Gn, -np.ones((qp.G.shape[0], 1))]),
+            np.hstack([qp.G / nr[:, None], -np.ones((qp.G.shape[0], 1))]),
             hn,
             lb=np.r_[np.full(Nm, -np.inf), -1.0],
         )
@@ -703,7 +726,7 @@ class _ConstrainedMPC(InPlaceViews):
         if flag in (1, 2):
             z = w - v[2 * nc : 2 * nc + Nm]
             jx = v[2 * nc + Nm :].tolist()  # J0' x: x' J0' x in plain floats
-            cost = float(qp.Hh.dot(w).dot(w)) + sum(a * b for a, b in zip(xs, jx, strict=True))
+            cost = 0.5 * float(qp.H.dot(w).dot(w)) + sum(a * b for a, b in zip(xs, jx, strict=True))
         else:  # the slow path, on the QP's original form
             f = qp.F @ x
             h = qp.h0 + qp.E @ x
