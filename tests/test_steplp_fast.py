@@ -94,7 +94,7 @@ def test_a_reused_vertex_is_what_a_fresh_controller_returns(variant):
     start: wherever the warm controller skipped DAQP and reused its last vertex, a fresh
     copy that never solved anything returns the same bits (u, c and the split)."""
     ctrl = ImprovedInterpolationControl.from_design(D10, variant=variant)
-    ctrl._lp.reuse_vertex = True
+    ctrl._lp.reuse_regions = 4
     fresh = copy.deepcopy(ctrl)
     states = _loops(
         ImprovedInterpolationControl.from_design(D10, variant=variant),

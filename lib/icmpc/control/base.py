@@ -55,6 +55,11 @@ _POLISH_CACHE = 4096
 _MISSING: Any = object()
 _max_reduce = np.maximum.reduce  # ndarray.max without its Python-level wrapper
 _TIGHT = ("primal_feasibility_tolerance", "dual_feasibility_tolerance")
+#: DAQP solves StepLP's LP regularized, min c'z + (LP_REG / 2) |z|^2 (exact for a small
+#: enough weight: an optimum of the LP, certified as such by the polish). Against DAQP's own
+#: LP mode (proximal iterations), measured along closed loops: the Minkowski variant's DAQP
+#: answers needed HiGHS 2 times in 305 steps instead of 0, its p99 fell from 190 to 95 us
+LP_REG = 1e-6
 #: StepLP reuses the last vertex only if every active multiplier is this far from 0 ...
 REUSE_DUAL = 1e-7
 #: ... and every inactive constraint has at least this slack (relative to the data's scale)
@@ -230,22 +235,28 @@ class StepLP(InPlaceViews):
     :math:`R_0 + R_1 x`, both computed once per active set and kept (one small product per
     step instead of a solve and a product with G).
 
-    ``reuse_vertex`` (parametric LPs; off by default): the last step's optimal vertex is
-    tried first (partial enumeration with one region, as in Pannocchia, Rawlings and Wright,
-    2007).
-    When that vertex was the unique optimum with a clear dual margin (every active
-    multiplier at least ``REUSE_DUAL`` from 0; they do not depend on x) and every inactive
-    constraint keeps a slack of at least ``REUSE_SLACK`` (relative) at the new x, x is
-    strictly inside that critical region: the vertex is the LP's unique optimum, the point
-    DAQP followed by the polish would return, to the bit (the polish evaluates the same
-    affine map of the same active set). Near a region's boundary DAQP decides as before, so
-    the input still depends on the state alone, not on what was solved before
-    (``tests/test_steplp_fast.py`` checks it bit for bit). It pays where x stays in one
-    region for several steps and DAQP's warm start does not suffer from the skipped steps:
-    measured along closed loops (``benchmarks/bench_control.py``), the lifted improved IC
-    went from about 20 to 13 us per step, while Algorithm 1 and the Minkowski variant got
-    slower (DAQP, warm-started from a vertex several steps old, needs more iterations and
-    more cold retries), so only the lifted variant turns it on."""
+    ``reuse_regions`` (parametric LPs; 0, off, by default): the critical regions of the last
+    ``reuse_regions`` distinct optimal vertices are kept and tried before DAQP (partial
+    enumeration, Pannocchia, Rawlings and Wright, 2007). A region is kept when its vertex was
+    the unique optimum with a clear dual margin (every active multiplier at least
+    ``REUSE_DUAL`` from 0; they do not depend on x); it is used when every inactive
+    constraint keeps a slack of at least ``REUSE_SLACK`` (relative) at the new x. Then x is
+    strictly inside that region and its vertex is the LP's unique optimum: the point DAQP
+    followed by the polish would return, to the bit (the polish evaluates the same affine
+    map of the same active set), and at most one region can hold x so. Near a region's
+    boundary DAQP decides as before, so the input depends on the state alone, not on what
+    was solved before (``tests/test_steplp_fast.py`` checks it bit for bit). One product
+    tests all kept regions. It pays where a loop stays in a few regions for several steps
+    (the median step is then a hit): measured along closed loops
+    (``benchmarks/bench_control.py``), the lifted improved IC went from about 20 to 13 us
+    per step with one region, the Minkowski variant from 21 to 15 us with four; Algorithm 1
+    and the tracking IC got slower (their loops change region nearly every step), so they
+    keep it off.
+
+    DAQP is warm-started from its last solve: after steps answered from the table, that is
+    an older state, and its LP mode then needed more HiGHS fallbacks (the Minkowski variant:
+    11 in 305 steps); the regularized form (``LP_REG``) needed none.
+    """
 
     _unpicklable = ("_model",)  # DAQP's model: set up again on the first solve of a copy
 
@@ -256,13 +267,17 @@ class StepLP(InPlaceViews):
         lb: Array,
         ub: Array,
         solver: str = DEFAULT_LP_SOLVER,
-        reuse_vertex: bool = False,
+        reuse_regions: int = 0,
         h0: Array | None = None,
         Hx: Array | None = None,
     ) -> None:
         self.solver = check_solver(solver, LP_SOLVERS, "LP")
-        #: try the last step's unique optimal vertex before DAQP (see the class docstring)
-        self.reuse_vertex = reuse_vertex
+        if not isinstance(reuse_regions, int) or reuse_regions < 0:
+            raise DimensionError(
+                f"reuse_regions must be a whole number >= 0 (0: off), got {reuse_regions!r}"
+            )
+        #: how many critical regions are tried before DAQP (see the class docstring)
+        self.reuse_regions = reuse_regions
         self.c = np.ascontiguousarray(c, dtype=float)
         self.G = np.ascontiguousarray(G, dtype=float)
         self.lb = np.asarray(lb, dtype=float)
@@ -294,8 +309,11 @@ class StepLP(InPlaceViews):
         self._bounds_f = [
             (int(i), float(self._lower[i]), float(self._bu[i])) for i in bounded.tolist()
         ]
-        #: the active set of the last certified unique optimum (tried first next step)
-        self._guess: tuple[Array, Array, Array, Array] | None = None
+        #: the critical regions tried before DAQP (newest first), and their residual maps
+        #: stacked (R1 over every region's check rows, R0 beside it): one product tests all
+        self._table: list[_ActiveSet] = []
+        self._R1s = np.zeros((0, 0))
+        self._R0s = np.zeros(0)
         self._param: tuple[Array, Array] | None = None
         if (h0 is None) != (Hx is None):
             raise DimensionError("a parametric StepLP needs both h0 and Hx")
@@ -333,18 +351,30 @@ class StepLP(InPlaceViews):
             scale = 0.0
             if x is not None and self._param is not None:
                 scale = 1.0 + self._a0 + self._a1 * max(map(abs, x.tolist()))
-                g = self._guess
-                if g is not None:
-                    # the last step's vertex, strictly inside its critical region at x: the
-                    # unique optimum, the point DAQP and the polish would return
-                    r = g[0] @ x
-                    r += g[1]
-                    if _max_reduce(r) <= -REUSE_SLACK * scale:
-                        self.last_unique = True
-                        self.reused += 1
-                        z = g[2] @ x
-                        z += g[3]
-                        return z, time.perf_counter() - t0, 1
+                if self._table:
+                    # a kept vertex whose critical region holds x strictly: the unique
+                    # optimum, the point DAQP and the polish would return (at most one
+                    # region can hold x strictly, so the order of the table does not matter)
+                    r = self._R1s @ x
+                    r += self._R0s
+                    k = len(self._table)
+                    thr = -REUSE_SLACK * scale
+                    hit = -1
+                    if k == 1:
+                        hit = 0 if _max_reduce(r) <= thr else -1
+                    else:
+                        for i, v in enumerate(_max_reduce(r.reshape(k, -1), axis=1).tolist()):
+                            if v <= thr:
+                                hit = i
+                                break
+                    if hit >= 0:
+                        aff = self._table[hit].affine
+                        if aff is not None:
+                            self.last_unique = True
+                            self.reused += 1
+                            z = aff[2] @ x
+                            z += aff[3]
+                            return z, time.perf_counter() - t0, 1
             else:
                 x = None
             self.last_unique = False
@@ -359,7 +389,6 @@ class StepLP(InPlaceViews):
                 # DAQP's "infeasible" near a boundary, a failure, or an optimum its
                 # multipliers do not certify, even cold: decided cold by HiGHS
                 self.fallbacks += 1
-                self._guess = None
                 z, flag, lam = self._highs(h)
                 if flag == 1 and lam is not None:
                     # HiGHS' vertex and duals, polished like DAQP's: a certified unique
@@ -379,7 +408,7 @@ class StepLP(InPlaceViews):
             self._model = daqp.Model()
             self._model.settings = {"primal_tol": PRIMAL_TOL}
             ok, _ = self._model.setup(
-                np.zeros((self._nb, self._nb)), self.c, self.G, self._bu, self._lower
+                LP_REG * np.eye(self._nb), self.c, self.G, self._bu, self._lower
             )
             if ok < 0:
                 raise SolverError(f"DAQP could not set up the per-step LP (exit flag {ok})")
@@ -423,7 +452,6 @@ class StepLP(InPlaceViews):
             if len(self._polish_cache) >= _POLISH_CACHE:
                 self._polish_cache.clear()
             self._polish_cache[key] = entry
-        self._guess = None
         if entry is None:  # a singular active set, or multipliers that certify nothing
             return z, False
         if entry.face:
@@ -438,8 +466,8 @@ class StepLP(InPlaceViews):
                 return z, False
             zp = aff[2] @ x
             zp += aff[3]
-            if entry.margin and self.reuse_vertex:
-                self._guess = aff
+            if entry.margin and self.reuse_regions and all(e is not entry for e in self._table):
+                self._remember(entry)
         else:
             zv = self._vertex(entry)
             if zv is None:
@@ -447,6 +475,14 @@ class StepLP(InPlaceViews):
             zp = zv
         self.last_unique = entry.unique
         return zp, entry.ok
+
+    def _remember(self, entry: _ActiveSet) -> None:
+        """Put a certified, clearly unique vertex's region first in the table (the oldest
+        leaves beyond ``reuse_regions``), and stack the table's residual maps."""
+        self._table = [entry, *self._table][: self.reuse_regions]
+        affs = [e.affine for e in self._table if e.affine is not None]
+        self._R1s = np.ascontiguousarray(np.vstack([a[0] for a in affs]))
+        self._R0s = np.ascontiguousarray(np.concatenate([a[1] for a in affs]))
 
     def _rhs(self, entry: _ActiveSet) -> Array:
         """The active constraints' right-hand side for the current h (a new array)."""

@@ -53,6 +53,9 @@ TIE_DELTA = 1e-10
 #: x is in Omega (u = K x, c = 0) when its gauge there is at most 1 + OMEGA_TOL: tighter than
 #: the 1e-9 acceptance of C_N, so that c is the LP's wherever it is above ~1e-12
 OMEGA_TOL = 1e-12
+#: the critical regions the improved IC's LP keeps and tries before DAQP (StepLP's
+#: ``reuse_regions``), per variant: measured along closed loops in bench_control
+REUSE = {"lifted": 1, "minkowski": 4}
 
 
 @dataclass(frozen=True)
@@ -378,7 +381,7 @@ class ImprovedInterpolationControl(InPlaceViews):
             Hx = np.vstack([-self._FNxA, np.zeros((Fo.shape[0] + self._gu.shape[0], n))])
         # the last vertex is reused where x stays strictly inside its region: the same bits,
         # without DAQP, measured faster for the lifted LP only (see StepLP)
-        self._lp = StepLP(c, G, lb, ub, solver, reuse_vertex=variant == "lifted", h0=h0, Hx=Hx)
+        self._lp = StepLP(c, G, lb, ub, solver, reuse_regions=REUSE[variant], h0=h0, Hx=Hx)
         self._go_tol = go * (1.0 + OMEGA_TOL)
         if variant == "lifted":
             self._h = np.zeros(nF + Fo.shape[0])
