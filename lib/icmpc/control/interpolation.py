@@ -386,11 +386,24 @@ class ImprovedInterpolationControl(InPlaceViews):
         if variant == "lifted":
             self._h = np.zeros(nF + Fo.shape[0])
             where = slice(nF, None)
+            self._views = {"_h_var": ("_h", where)}
         else:
-            self._h = np.concatenate([np.zeros(nF), go, self._gu])
+            # one product per step gives F_o x and the varying part -F_N,x A x of h: a
+            # buffer [F_o x; h], h = [-F_N,x A x; g_o; g_u] a view into it
+            no = Fo.shape[0]
+            self._M = np.vstack([Fo, -self._FNxA])
+            self._buf = np.concatenate([np.zeros(no + nF), go, self._gu])
+            self._h = self._buf[no:]
             where = slice(0, nF)
+            self._Fox = self._buf[:no]
+            self._buf_head = self._buf[: no + nF]
+            self._views = {
+                "_h": ("_buf", slice(no, None)),
+                "_Fox": ("_buf", slice(0, no)),
+                "_buf_head": ("_buf", slice(0, no + nF)),
+                "_h_var": ("_h", where),
+            }
         self._h_var = self._h[where]
-        self._views = {"_h_var": ("_h", where)}
         if variant == "lifted":
             if U is None:
                 raise DimensionError("the lifted variant needs the input set U (U=...)")
@@ -447,7 +460,11 @@ class ImprovedInterpolationControl(InPlaceViews):
         gives the same input whatever was solved before. The input is returned inside U."""
         t0 = time.perf_counter()
         x_ = check_state(x, self.n, "ImprovedInterpolationControl")
-        Fox = self._Fo @ x_
+        if self.variant == "lifted":
+            Fox = self._Fo @ x_
+        else:
+            np.matmul(self._M, x_, out=self._buf_head)  # [F_o x; -F_N,x A x] into [Fox; h]
+            Fox = self._Fox
         if (Fox <= self._go_tol).all():
             u = self.inputs.admissible(self.K @ x_)
             return ic_result(u, time.perf_counter() - t0, 0.0, 0.0 * x_, x_)
@@ -455,9 +472,6 @@ class ImprovedInterpolationControl(InPlaceViews):
         h = self._h  # the right-hand side, filled in place (read only until the next step)
         if self.variant == "lifted":
             np.subtract(self._go, Fox, out=self._h_var)  # [0; g_o - F_o x]
-        else:
-            np.matmul(self._FNxA, x_, out=self._h_var)  # [-F_N,x A x; g_o; g_u]
-            np.negative(self._h_var, out=self._h_var)
         z, _, flag = self._lp.solve(h, x_)  # DAQP's "infeasible" is confirmed cold by HiGHS
         if flag == 1:
             c_star = min(1.0, max(0.0, float(z[-1])))
@@ -474,7 +488,7 @@ class ImprovedInterpolationControl(InPlaceViews):
                 raise _outside(x_, gam, f"the implicit C_{N} (1.17)")
             c_star = 1.0
         zr = (
-            z[:-1].copy()
+            z[:-1]  # a new array per solve: its views may be returned
             if flag == 1 and self._lp.last_unique
             else self._tie_break(x_, h, c_star, z)
         )
