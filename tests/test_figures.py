@@ -439,3 +439,43 @@ def test_readme_screenshots_exist_and_are_small():
     for s in shots:
         data = (ROOT / s).read_bytes()
         assert data[:8] == b"\x89PNG\r\n\x1a\n" and len(data) < 200_000, s
+
+
+def test_the_bench_table_shows_the_worst_case_and_the_target_verdict():
+    """The report's benchmark table (issue 9): median, p99 and max per controller, the target
+    marked met or not met from the median, the anchors' ratios; baseline rows are not rows."""
+    rows = [
+        {
+            "case": "fast_one",
+            "method": "icmpc",
+            "median_us": 2.5,
+            "p99_us": 8.8,
+            "max_us": 16.0,
+            "target_us": 3,
+            "ratio": {"cvxpy-rebuild": 1800.0},
+        },
+        {
+            "case": "fast_one",
+            "method": "cvxpy-rebuild",
+            "median_us": 4500.0,
+            "p99_us": 5000.0,
+            "max_us": 5100.0,
+        },
+        {
+            "case": "slow_one",
+            "method": "icmpc",
+            "median_us": 19.3,
+            "p99_us": 22.5,
+            "max_us": 35.2,
+            "target_us": 15,
+            "ratio": {},
+        },
+    ]
+    tex = report.bench_table(rows)
+    lines = [ln for ln in tex.splitlines() if ln.startswith(r"\texttt")]
+    assert len(lines) == 2
+    fast, slow = lines
+    assert "$2.5$" in fast and "$8.8$" in fast and "$16$" in fast
+    assert r"$\le 3$ met" in fast and r"$1800\times$" in fast
+    assert r"$\le 15$ not met" in slow and "$35.2$" in slow
+    assert "p99" in tex and "max" in tex

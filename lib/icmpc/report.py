@@ -765,39 +765,10 @@ def write_generated(root: str | Path = ".") -> list[Path]:
     p = gen / "comparison_table.tex"
     p.write_text(table + "\n")
     files.append(p)
-    # the benchmark table (all controllers)
-    rows = []
-    for (case, method), r in bench.items():
-        if method != "icmpc":
-            continue
-        ratios = r.get("ratio", {})
-        case_tex = case.replace("_", "\\_")
-        rows.append(
-            f"\\texttt{{{case_tex}}} & ${fmt(float(r['median_us']))}$ & ${fmt(float(r['p90_us']))}$ & "
-            + (
-                f"${fmt(float(ratios['cvxpy-rebuild']))}\\times$"
-                if "cvxpy-rebuild" in ratios
-                else "--"
-            )
-            + " & "
-            + (f"${fmt(float(ratios['cvxpy-param']))}\\times$" if "cvxpy-param" in ratios else "--")
-            + r" \\"
-        )
+    # the benchmark table (all controllers): median, p99 and max (a real-time user looks at
+    # the worst case), the target and the ratios to the cvxpy anchors
     p = gen / "bench_table.tex"
-    p.write_text(
-        "\n".join(
-            [
-                r"\begin{tabular}{lrrrr}",
-                r"\toprule",
-                r"controller & median [\textmu s] & p90 [\textmu s] & vs cvxpy rebuild & vs cvxpy param. \\",
-                r"\midrule",
-                *rows,
-                r"\bottomrule",
-                r"\end{tabular}",
-            ]
-        )
-        + "\n"
-    )
+    p.write_text(bench_table(list(bench.values())) + "\n")
     files.append(p)
     # the tracking IC (beyond the report)
     trk = _read(base / "results" / "ic_tracking" / "metrics.json")
@@ -814,6 +785,49 @@ def write_generated(root: str | Path = ".") -> list[Path]:
     mp.write_text("\n".join(macros) + "\n")
     files.append(mp)
     return files
+
+
+def bench_table(rows: list[dict[str, Any]]) -> str:
+    """The controller benchmark as a LaTeX table (``benchmarks/results/control.json``'s
+    rows): per icmpc row the median, p99 and max time per step, its target with "met" or
+    "not met", and the ratios to the cvxpy anchors (rebuilt per step, with Parameters)."""
+    out = []
+    for r in rows:
+        if r.get("method") != "icmpc":
+            continue
+        ratios = r.get("ratio", {})
+        case_tex = str(r["case"]).replace("_", "\\_")
+        med = float(r["median_us"])
+        target = r.get("target_us")
+        tgt = (
+            "--"
+            if target is None
+            else f"$\\le {fmt(float(target))}$ " + ("met" if med <= float(target) else "not met")
+        )
+        cells = [
+            f"\\texttt{{{case_tex}}}",
+            f"${fmt(med)}$",
+            f"${fmt(float(r['p99_us']))}$",
+            f"${fmt(float(r['max_us']))}$",
+            tgt,
+            *(
+                f"${fmt(float(ratios[k]))}\\times$" if k in ratios else "--"
+                for k in ("cvxpy-rebuild", "cvxpy-param")
+            ),
+        ]
+        out.append(" & ".join(cells) + r" \\")
+    return "\n".join(
+        [
+            r"\begin{tabular}{lrrrlrr}",
+            r"\toprule",
+            r"controller & median & p99 & max & target & vs cvxpy & vs cvxpy \\",
+            r" & [\textmu s] & [\textmu s] & [\textmu s] & [\textmu s] & rebuild & param. \\",
+            r"\midrule",
+            *out,
+            r"\bottomrule",
+            r"\end{tabular}",
+        ]
+    )
 
 
 def build_pdf(root: str | Path = ".") -> Path:
