@@ -255,23 +255,26 @@ def section_params(base: Path) -> dict[str, dict[str, Any]]:
 
 
 def params_table(sec: str, params: dict[str, Any]) -> str:
-    """A tabular of the section's parameters: meaning, key in params.yaml, value."""
+    """A table of the section's parameters, as wide as the text: meaning, key in
+    params.yaml, value (a long value wraps)."""
     rows = []
     for k, v in params.items():
         label = (MPC_INPUT_LABELS.get(k) if sec in ("mpc1", "mpc2") else None) or PARAM_LABELS.get(
             k, k.replace("_", " ")
         )
         key = k.replace("_", r"\_")
-        rows.append(rf"{label} & \texttt{{{key}}} & ${fmt_param(v)}$ \\")
+        # a long value (a reference's several settings) wraps after its commas
+        val = fmt_param(v).replace(r",\ ", r",\allowbreak\ ")
+        rows.append(rf"{label} & \texttt{{{key}}} & ${val}$ \\")
     return "\n".join(
         [
-            r"\begin{tabular}{llr}",
+            r"\begin{tabularx}{\linewidth}{ll>{\raggedleft\arraybackslash}X}",
             r"\toprule",
             r"parameter & key & value \\",
             r"\midrule",
             *rows,
             r"\bottomrule",
-            r"\end{tabular}",
+            r"\end{tabularx}",
         ]
     )
 
