@@ -198,3 +198,35 @@ def test_explicit_ic_locates_the_simplex_near_region_edges(setup):
             for w in corners
         ]
         assert max(ups) <= 1e-6
+
+
+def test_the_same_error_gives_the_same_input_whatever_was_solved_before(setup):
+    """Along closed loops from near five vertices of C_N: at every error the controller of
+    the loop (warm: its DAQP workspace, caches and fallbacks shaped by the loop) and a fresh
+    copy that has solved nothing give inputs equal to rounding (1e-12). Without the polish of
+    HiGHS' vertex and of the tie-break QP's point (StepLP._highs, StepQP._polish), the line's
+    loops gave 4.8e-11: a fresh controller's HiGHS answer and tie-break against the warm one's
+    certified vertex."""
+    import copy
+
+    name, ref, m, d = setup
+    V = d.C_N.vertices
+    warm = InterpolationControl.from_design(d)
+    fresh = copy.deepcopy(warm)
+    worst, n = 0.0, 0
+    for v in V[:: max(1, len(V) // 5)][:5]:
+        tr = simulate_tracking(
+            InterpolationControl.from_design(d),
+            ref,
+            _pose_from_error(ref, 0.95 * v),
+            40,
+            m.dt,
+            model=m,
+        )
+        for e in tr.error[:-1]:
+            a = warm.control(e).u
+            b = copy.deepcopy(fresh).control(e).u
+            worst = max(worst, float(np.abs(a - b).max()))
+            n += 1
+    assert n >= 150
+    assert worst <= 1e-12, (name, worst)
