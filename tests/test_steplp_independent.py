@@ -12,8 +12,9 @@ StepLP:
 Random problems are seeded numpy draws (deterministic). Feasibility is checked to 1e-9
 relative to 1 + max|h|, optimality to 1e-9 relative to 1 + |f*|.
 
-Tests that fail show defects found by this review (see their docstrings); the ones marked
-xfail(strict) are defects of robustness or of a tolerance whose contract is not explicit.
+The review found a history dependence of the region table and two certificates whose
+tolerances were not relative to the data's scale; they are fixed, and their tests say what
+they were. The one xfail(strict) is a limit of accuracy on a nearly degenerate LP.
 """
 
 from __future__ import annotations
@@ -200,22 +201,22 @@ def _large_cost_lp():
 
 @pytest.mark.parametrize("make", [_row_scaled_lp, _large_cost_lp])
 def test_reused_vertex_is_what_daqp_and_the_polish_return(make):
-    """DEFECT. The class docstring claims a table hit returns, to the bit, what DAQP and the
-    polish would return, so results do not depend on history. Here the vertex enters the
-    table at x = 1 (there DAQP's regularized optimum is the vertex); at x = 0 the table
-    answers (-5, -5) (linprog agrees), but a fresh StepLP answers (-5, -1e-4)
-    (resp. (-5, -1)): DAQP's regularized optimum drops the row with the small multiplier,
-    and the face certificate accepts that face, because its dual residual tolerance,
-    1e-10 (1 + max|c|), is in units of c, while REUSE_DUAL = 1e-7 is an absolute bound
-    on multipliers (in units of the row). The values differ by 5e-10 (resp. 4e-6)."""
+    """The answer at x = 0 after solving x = 1 is, to the bit, a fresh StepLP's, and
+    linprog's optimum. This was a defect (found in review): the vertex entered the table at
+    x = 1, and at x = 0 the table answered (-5, -5) while a fresh StepLP answered
+    (-5, -1e-4) (resp. (-5, -1)): DAQP's regularized optimum dropped the row with the small
+    multiplier, and the face certificate accepted that face, its residual tolerance being
+    1e-10 (1 + max|c|) while REUSE_DUAL bounded the bare multipliers. Now every multiplier
+    is weighed by its row's norm against |c| (REUSE_DUAL, the signs), and a face needs a
+    residual below 1e-12 |c|: the vertex stays out of the table and both answer it."""
     c, G, lb, ub, h0, Hx = make()
     x1, x0 = np.array([1.0]), np.array([0.0])
     ref = _ref(c, G, h0 + Hx @ x0, lb, ub)
     hist = StepLP(c, G, lb, ub, reuse_regions=1, h0=h0, Hx=Hx)
     hist.solve(h0 + Hx @ x1, x1)
     za, _, fa = hist.solve(h0 + Hx @ x0, x0)
-    assert hist.reused == 1 and fa == 1
-    np.testing.assert_allclose(za, ref.x, rtol=0, atol=1e-9)  # the table is right
+    assert fa == 1
+    np.testing.assert_allclose(za, ref.x, rtol=0, atol=1e-9)
     fresh = StepLP(c, G, lb, ub, reuse_regions=1, h0=h0, Hx=Hx)
     zb, _, fb = fresh.solve(h0 + Hx @ x0, x0)
     assert fb == 1
@@ -446,14 +447,13 @@ _ILL_LB = np.array([-np.inf, -np.inf, -np.inf, -np.inf, -1.9801345400261128])
 
 @pytest.mark.xfail(
     strict=True,
-    reason="robustness: DAQP does not certify, and HiGHS with the fallback's 1e-10 "
-    "tolerances and presolve off ends with status Unknown: flag -3 on a feasible, bounded LP",
+    reason="accuracy: DAQP does not certify, HiGHS at 1e-10 ends with status Unknown, and "
+    "at its default tolerances (the retry) it answers 3.3e-9 off f* (2.4e-9 relative, the "
+    "check asks 1e-9); it returned flag -3 before the retry",
 )
 def test_a_nearly_degenerate_feasible_lp_is_solved():
     """A feasible, bounded LP with two rows parallel to 1e-8 and c nearly normal to them:
-    linprog (presolve on) and CLARABEL give f* = -0.38295689 (to 1e-9); StepLP returns
-    flag -3 (DAQP uncertified even cold; ``_highs`` raises on HiGHS' 'Unknown'; with 1e-9
-    tolerances HiGHS solves it)."""
+    linprog (presolve on) and CLARABEL give f* = -0.38295689 (to 1e-9)."""
     lp = StepLP(_ILL_C, _ILL_G, _ILL_LB, np.full(5, np.inf))
     r = _ref(_ILL_C, _ILL_G, _ILL_H, _ILL_LB, np.full(5, np.inf))
     assert r.status == 0
@@ -461,16 +461,12 @@ def test_a_nearly_degenerate_feasible_lp_is_solved():
     _check(z, flag, r, _ILL_C, _ILL_G, _ILL_H, _ILL_LB, np.full(5, np.inf), "ill")
 
 
-@pytest.mark.xfail(
-    strict=True,
-    reason="tolerance: the face certificate's dual residual bound 1e-10 (1 + max|c|) is not "
-    "scaled by the face's extent, so the objective can be off by 1e-10 |c| diam",
-)
 def test_the_face_certificate_bounds_the_objective_error():
     """min z1 + 1e-10 z2 s.t. 0 <= z1 <= 1, |z2| <= 1e6: the unique optimum is (0, -1e6),
-    f* = -1e-4 (linprog). DAQP's regularized optimum is (0, -1e-4); the face {z1 = 0}
-    passes the least-squares certificate (residual 1e-10 <= 2e-10), so StepLP returns it
-    as certified (no HiGHS): c'z - f* = 1e-4, i.e. 1e-4 relative to 1 + |f*|."""
+    f* = -1e-4 (linprog). DAQP's regularized optimum is (0, -1e-4). Found in review: the
+    face {z1 = 0} passed the least-squares certificate (residual 1e-10 <= 2e-10), so
+    StepLP returned it as certified: c'z - f* = 1e-4. A face now needs a residual below
+    1e-12 |c| (a left-out constraint's weighted multiplier): this one goes to HiGHS."""
     c = np.array([1.0, 1e-10])
     G = np.array([[-1.0, 0.0], [1.0, 0.0]])
     h = np.array([0.0, 1.0])
@@ -480,16 +476,12 @@ def test_the_face_certificate_bounds_the_objective_error():
     _check(z, flag, _ref(c, G, h, lb, ub), c, G, h, lb, ub, "near face")
 
 
-@pytest.mark.xfail(
-    strict=True,
-    reason="latent: the vertex certificate's sign test mu >= -1e-10 is absolute, in units "
-    "of the rows; a row scaled by 1e7 lets a non-optimal vertex pass (not reached through "
-    "DAQP in the reviewer's attempts)",
-)
 def test_the_vertex_certificate_rejects_a_non_optimal_vertex():
     """max z2 s.t. 1e7 z1 <= 0, z2 + 1e-4 z1 <= 0, z1 >= -10: the origin is a vertex but not
     optimal (linprog: z = (-10, 1e-3), f* = -1e-3): its multiplier on the scaled row is
-    -1e-11. ``_polish`` handed that active set must not certify it."""
+    -1e-11. ``_polish`` handed that active set must not certify it. Found in review (the
+    sign test was absolute, in the rows' units); the multipliers are now weighed by their
+    rows' norms against |c|."""
     c = np.array([0.0, -1.0])
     G = np.array([[1e7, 0.0], [1e-4, 1.0]])
     lp = StepLP(c, G, np.array([-10.0, -np.inf]), np.full(2, np.inf))

@@ -14,7 +14,6 @@ from typing import Any, TypeVar
 
 import daqp
 import numpy as np
-import scipy.linalg
 from numpy.typing import ArrayLike, NDArray
 from scipy.linalg.lapack import dgetrf as _dgetrf
 from scipy.linalg.lapack import dgetrs as _dgetrs
@@ -204,7 +203,6 @@ class _ActiveSet:
     margin: bool = False  # multipliers at least REUSE_DUAL from 0: may be reused
     lu: Array | None = None  # LU of G_act and its pivots (a vertex)
     piv: NDArray[np.int32] | None = None
-    cho: Any = None  # Cholesky factor of G_act G_act^T (a face)
     #: a parametric LP's (R1, R0, Z1, Z0): the check rows' residuals R0 + R1 x (the active
     #: rows set to -BIG) and the vertex Z0 + Z1 x on the critical region
     affine: tuple[Array, Array, Array, Array] | None = None
@@ -292,6 +290,13 @@ class StepLP(InPlaceViews):
         self._model: daqp.Model | None = None
         self._Gfull = np.vstack([np.eye(nb), self.G])  # simple bounds, then the rows
         self._negc = -self.c
+        # the multipliers' tests are relative to the data's scale: a multiplier mu_i of row
+        # G_i weighs mu_i |G_i|_inf against |c|_inf in the stationarity c + G_act^T mu = 0,
+        # so a row scaled by 1e-4 or a cost scaled by 1e5 leaves every verdict as it was
+        self._gnorm = np.abs(self._Gfull).max(axis=1)
+        self._gnorm[self._gnorm == 0] = 1.0
+        cn = float(np.abs(self.c).max(initial=0.0))
+        self._cn = cn if cn > 0 else 1.0
         #: how many solves were not certified by DAQP and went to HiGHS (a diagnostic)
         self.fallbacks = 0
         #: how many solves reused the last vertex without calling DAQP (a diagnostic)
@@ -350,7 +355,7 @@ class StepLP(InPlaceViews):
             self._bu[self._nb :] = h
             scale = 0.0
             if x is not None and self._param is not None:
-                scale = 1.0 + self._a0 + self._a1 * max(map(abs, x.tolist()))
+                scale = 1.0 + self._a0 + self._a1 * max(map(abs, x.tolist()), default=0.0)
                 if self._table:
                     # a kept vertex whose critical region holds x strictly: the unique
                     # optimum, the point DAQP and the polish would return (at most one
@@ -518,8 +523,9 @@ class StepLP(InPlaceViews):
         projection is not feasible to 1e-12 (relative)."""
         b = self._rhs(entry)
         Ga = self._Gfull[entry.act]
-        zp = z + Ga.T @ scipy.linalg.cho_solve(entry.cho, b - Ga @ z)
-        return np.asarray(zp, dtype=float) if self._feasible(zp, b) else None
+        d = np.linalg.lstsq(Ga, b - Ga @ z, rcond=None)[0]  # the least-norm correction
+        zp = np.asarray(z + d, dtype=float)
+        return zp if self._feasible(zp, b) else None
 
     def _active_set(self, lam: Array) -> _ActiveSet | None:
         """The part of :meth:`_polish` fixed by the active set of DAQP's multipliers
@@ -534,28 +540,28 @@ class StepLP(InPlaceViews):
         sgn = np.where(low, -1.0, 1.0)
         low_pos = np.flatnonzero(low) if low.any() else None
         low_idx = act[low] if low.any() else None
+        w = sgn * self._gnorm[act] / self._cn  # the multipliers' signs and weights
         if act.size < nb:
-            # a face: the multipliers by least squares, G_act^T mu = -c, certified only if
-            # the residual vanishes (to 1e-10) and the signs are right
-            try:
-                cho = scipy.linalg.cho_factor(Ga @ Ga.T)
-            except np.linalg.LinAlgError:
+            # a face: the multipliers by least squares (QR/SVD: no squared condition
+            # number), G_act^T mu = -c, certified only if the residual vanishes to 1e-12
+            # relative (a constraint left out of the active set leaves a residual of its
+            # weighted multiplier: one of 1e-10 |c| would move the optimum along a wide
+            # face) and the signs are right
+            mu, _, rank, _ = np.linalg.lstsq(Ga.T, self._negc, rcond=None)
+            if rank < act.size:
                 return None
-            mu = scipy.linalg.cho_solve(cho, Ga @ self._negc)
             res = float(np.abs(Ga.T @ mu - self._negc).max())
-            ms = float((mu * sgn).min())
-            if res > 1e-10 * (1.0 + float(np.abs(self.c).max())) or ms < -1e-10:
+            if res > 1e-12 * self._cn or float((mu * w).min()) < -1e-10:
                 return None
-            return _ActiveSet(
-                act=act, low_pos=low_pos, low_idx=low_idx, cho=cho, face=True, ok=True
-            )
+            return _ActiveSet(act=act, low_pos=low_pos, low_idx=low_idx, face=True, ok=True)
         lu, piv, info = _dgetrf(Ga)  # LAPACK directly, one LU for both systems
         if info != 0:
             return None
         mu, info = _dgetrs(lu, piv, self._negc, trans=1)  # G_act^T mu = -c
         # signs of optimality: mu >= 0 on upper bounds, <= 0 on lower bounds; strictly
-        # complementary (every active multiplier away from 0): the unique minimizer
-        ms = float((mu * sgn).min())
+        # complementary (every active multiplier away from 0): the unique minimizer; each
+        # weighed by its row's norm against |c| (relative to the data's scale)
+        ms = float((mu * w).min())
         e = _ActiveSet(
             act=act,
             low_pos=low_pos,
@@ -601,13 +607,21 @@ class StepLP(InPlaceViews):
 
     def _highs(self, h: Array) -> tuple[Array, int, Array | None]:
         """:meth:`solve_cold` with the multipliers in DAQP's convention (bounds, then rows;
-        positive at an upper bound, negative at a lower one; zero below 1e-12), or None."""
+        positive at an upper bound, negative at a lower one; zero below 1e-12 relative), or
+        None."""
         hs = _lp._solver()
         for opt in _TIGHT:  # HiGHS' 1e-7 defaults would let c be off by ~1e-8 on a boundary
             hs.setOptionValue(opt, 1e-10)
         try:
-            res = solve_lp(self.c, self.G, h, lb=self.lb, ub=self.ub)
-        except SolverError:  # e.g. HiGHS' status "Unknown" on a degenerate boundary LP
+            try:
+                res = solve_lp(self.c, self.G, h, lb=self.lb, ub=self.ub)
+            except SolverError:
+                # HiGHS' status "Unknown": on a nearly degenerate LP the tight tolerances
+                # can stall it; its defaults then decide (the polish below sharpens them)
+                for opt in _TIGHT:
+                    hs.setOptionValue(opt, 1e-7)
+                res = solve_lp(self.c, self.G, h, lb=self.lb, ub=self.ub)
+        except SolverError:
             return np.zeros(self._nb), -3, None
         finally:
             for opt in _TIGHT:
@@ -616,7 +630,7 @@ class StepLP(InPlaceViews):
         lam = None
         if res.row_dual is not None and res.col_dual is not None:
             lam = -np.concatenate([res.col_dual, res.row_dual])
-            lam[np.abs(lam) <= 1e-12] = 0.0
+            lam[np.abs(lam) * self._gnorm <= 1e-12 * self._cn] = 0.0
         return (res.x if res.x is not None else np.zeros(self._nb)), flag, lam
 
     def require(self, flag: int, what: str) -> None:
