@@ -201,12 +201,15 @@ def test_explicit_ic_locates_the_simplex_near_region_edges(setup):
 
 
 def test_the_same_error_gives_the_same_input_whatever_was_solved_before(setup):
-    """Along closed loops from near five vertices of C_N: at every error the controller of
+    """Along closed loops from near eight vertices of C_N: at every error the controller of
     the loop (warm: its DAQP workspace, caches and fallbacks shaped by the loop) and a fresh
-    copy that has solved nothing give inputs equal to rounding (1e-12). Without the polish of
-    HiGHS' vertex and of the tie-break QP's point (StepLP._highs, StepQP._polish), the line's
-    loops gave 4.8e-11: a fresh controller's HiGHS answer and tie-break against the warm one's
-    certified vertex."""
+    copy that has solved nothing give the same input, to the tie-break's resolution 1e-10
+    (measured: at most 5e-14 here). Without the polish of HiGHS' answer and of the
+    tie-break QP's point (StepLP._highs, StepQP._polish), the line's loops gave 5.9e-9: a
+    fresh controller's HiGHS answer and tie-break against the warm one's certified vertex.
+    Where the LP is nearly dual-degenerate, two certified vertices can differ in c by
+    ~1e-11, and the tie-break at c + 1e-10 with them (from other starts on the line: 3.9e-12
+    in u)."""
     import copy
 
     name, ref, m, d = setup
@@ -214,7 +217,7 @@ def test_the_same_error_gives_the_same_input_whatever_was_solved_before(setup):
     warm = InterpolationControl.from_design(d)
     fresh = copy.deepcopy(warm)
     worst, n = 0.0, 0
-    for v in V[:: max(1, len(V) // 5)][:5]:
+    for v in V[:: max(1, len(V) // 8)][:8]:
         tr = simulate_tracking(
             InterpolationControl.from_design(d),
             ref,
@@ -228,5 +231,5 @@ def test_the_same_error_gives_the_same_input_whatever_was_solved_before(setup):
             b = copy.deepcopy(fresh).control(e).u
             worst = max(worst, float(np.abs(a - b).max()))
             n += 1
-    assert n >= 150
-    assert worst <= 1e-12, (name, worst)
+    assert n >= 240
+    assert worst <= 1e-10, (name, worst)

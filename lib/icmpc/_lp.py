@@ -54,6 +54,11 @@ class LPResult:
     #: bounds (reduced costs), in HiGHS' sign convention (c - A^T y = reduced costs)
     row_dual: NDArray[np.float64] | None = None
     col_dual: NDArray[np.float64] | None = None
+    #: when optimal, HiGHS' basis: each row's and variable's status as an int of
+    #: ``highspy.HighsBasisStatus`` (0 at its lower bound, 1 basic, 2 at its upper bound,
+    #: 3 a free nonbasic at zero, 4 nonbasic)
+    row_status: NDArray[np.int64] | None = None
+    col_status: NDArray[np.int64] | None = None
 
 
 def solve_lp(
@@ -64,10 +69,13 @@ def solve_lp(
     b_eq: NDArray[np.float64] | None = None,
     lb: NDArray[np.float64] | None = None,
     ub: NDArray[np.float64] | None = None,
+    certificates: bool = False,
 ) -> LPResult:
     r"""Solve :math:`\min c^T x` s.t. :math:`A_{ub} x \le b_{ub},\ A_{eq} x = b_{eq},\ lb \le x \le ub`.
 
-    Variables are free unless ``lb``/``ub`` say otherwise.
+    Variables are free unless ``lb``/``ub`` say otherwise. ``certificates``: also return
+    HiGHS' duals and basis (``LPResult.row_dual`` ... ``col_status``), for a caller that
+    polishes the answer.
     """
     c = np.asarray(c, dtype=float)
     nv = c.shape[0]
@@ -110,12 +118,17 @@ def solve_lp(
     if status == S.kOptimal:
         sol = h.getSolution()
         x = np.array(sol.col_value, dtype=float)
+        if not certificates:
+            return LPResult("optimal", x, float(c @ x))
+        basis = h.getBasis()
         return LPResult(
             "optimal",
             x,
             float(c @ x),
             np.array(sol.row_dual, dtype=float),
             np.array(sol.col_dual, dtype=float),
+            np.array([int(v) for v in basis.row_status], dtype=np.int64),
+            np.array([int(v) for v in basis.col_status], dtype=np.int64),
         )
     if status == S.kInfeasible:
         return LPResult("infeasible", None, float("inf"))

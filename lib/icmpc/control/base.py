@@ -394,13 +394,17 @@ class StepLP(InPlaceViews):
                 # DAQP's "infeasible" near a boundary, a failure, or an optimum its
                 # multipliers do not certify, even cold: decided cold by HiGHS
                 self.fallbacks += 1
-                z, flag, lam = self._highs(h)
-                if flag == 1 and lam is not None:
-                    # HiGHS' vertex and duals, polished like DAQP's: a certified unique
-                    # vertex is then the same point, to the bit, as a warm DAQP solve
+                z, flag, lams = self._highs(h)
+                # HiGHS' answer polished like DAQP's, by the active set of its duals, else by
+                # the vertex of its basis (on a nearly degenerate LP the duals can leave out a
+                # constraint whose multiplier is below HiGHS' tolerance, and the face they
+                # give does not certify): a certified vertex is then the same point, to the
+                # bit, as a DAQP solve that ends on that active set
+                for lam in lams if flag == 1 else ():
                     zp, certified = self._polish(z, lam, x, scale)
                     if certified:
                         z = zp
+                        break
         else:
             self.last_unique = False
             z, flag = self.solve_cold(h)
@@ -605,33 +609,42 @@ class StepLP(InPlaceViews):
         z, flag, _ = self._highs(h)
         return z, flag
 
-    def _highs(self, h: Array) -> tuple[Array, int, Array | None]:
-        """:meth:`solve_cold` with the multipliers in DAQP's convention (bounds, then rows;
-        positive at an upper bound, negative at a lower one; zero below 1e-12 relative), or
-        None."""
+    def _highs(self, h: Array) -> tuple[Array, int, list[Array]]:
+        """:meth:`solve_cold` with active sets for the polish, as multiplier patterns in
+        DAQP's convention (bounds, then rows; positive at an upper bound, negative at a
+        lower one): from HiGHS' duals (zero below 1e-12 relative), then from its basis (the
+        nonbasic rows and bounds: a vertex), when it is one."""
         hs = _lp._solver()
         for opt in _TIGHT:  # HiGHS' 1e-7 defaults would let c be off by ~1e-8 on a boundary
             hs.setOptionValue(opt, 1e-10)
         try:
             try:
-                res = solve_lp(self.c, self.G, h, lb=self.lb, ub=self.ub)
+                res = solve_lp(self.c, self.G, h, lb=self.lb, ub=self.ub, certificates=True)
             except SolverError:
                 # HiGHS' status "Unknown": on a nearly degenerate LP the tight tolerances
                 # can stall it; its defaults then decide (the polish below sharpens them)
                 for opt in _TIGHT:
                     hs.setOptionValue(opt, 1e-7)
-                res = solve_lp(self.c, self.G, h, lb=self.lb, ub=self.ub)
+                res = solve_lp(self.c, self.G, h, lb=self.lb, ub=self.ub, certificates=True)
         except SolverError:
-            return np.zeros(self._nb), -3, None
+            return np.zeros(self._nb), -3, []
         finally:
             for opt in _TIGHT:
                 hs.setOptionValue(opt, 1e-7)
         flag = 1 if res.status == "optimal" else (-1 if res.status == "infeasible" else -3)
-        lam = None
+        lams: list[Array] = []
         if res.row_dual is not None and res.col_dual is not None:
             lam = -np.concatenate([res.col_dual, res.row_dual])
             lam[np.abs(lam) * self._gnorm <= 1e-12 * self._cn] = 0.0
-        return (res.x if res.x is not None else np.zeros(self._nb)), flag, lam
+            lams.append(lam)
+        if res.row_status is not None and res.col_status is not None:
+            st = np.concatenate([res.col_status, res.row_status])
+            # 0 at a lower bound, 2 at an upper one; a free variable nonbasic at zero (3)
+            # is no constraint of ours: then the basis gives no vertex
+            pattern = np.where(st == 2, 1.0, np.where(st == 0, -1.0, 0.0))
+            if not np.any(st == 3) and np.count_nonzero(pattern) == self._nb:
+                lams.append(pattern)
+        return (res.x if res.x is not None else np.zeros(self._nb)), flag, lams
 
     def require(self, flag: int, what: str) -> None:
         if flag == -1:
