@@ -236,8 +236,9 @@ class StepLP(InPlaceViews):
     ``reuse_regions`` (parametric LPs; 0, off, by default): the critical regions of the last
     ``reuse_regions`` distinct optimal vertices are kept and tried before DAQP (partial
     enumeration, Pannocchia, Rawlings and Wright, 2007). A region is kept when its vertex was
-    the unique optimum with a clear dual margin (every active multiplier at least
-    ``REUSE_DUAL`` from 0; they do not depend on x); it is used when every inactive
+    the unique optimum with a clear dual margin (every active multiplier, weighed by its
+    row's norm against :math:`|c|_\infty`, at least ``REUSE_DUAL`` from 0; they do not
+    depend on x); it is used when every inactive
     constraint keeps a slack of at least ``REUSE_SLACK`` (relative) at the new x. Then x is
     strictly inside that region and its vertex is the LP's unique optimum: the point DAQP
     followed by the polish would return, to the bit (the polish evaluates the same affine
@@ -247,7 +248,7 @@ class StepLP(InPlaceViews):
     tests all kept regions. It pays where a loop stays in a few regions for several steps
     (the median step is then a hit): measured along closed loops
     (``benchmarks/bench_control.py``), the lifted improved IC went from about 20 to 13 us
-    per step with one region, the Minkowski variant from 21 to 15 us with four; Algorithm 1
+    per step with one region, the Minkowski variant from 21 to 14 us with four; Algorithm 1
     and the tracking IC got slower (their loops change region nearly every step), so they
     keep it off.
 
@@ -448,10 +449,11 @@ class StepLP(InPlaceViews):
         affine hull, :math:`z + G_{act}^T (G_{act} G_{act}^T)^{-1} (b_{act} - G_{act} z)`.
         The point is certified when it is feasible to 1e-12 (relative to the data's scale)
         and the active constraints' multipliers, :math:`G_{act}^T \mu = -c` (exact for a
-        vertex, least squares with a residual below 1e-10 for a face), have the signs of
-        optimality (:math:`\ge 0` on upper bounds, :math:`\le 0` on lower bounds, to
-        1e-10). Returns (z, certified); ``last_unique`` is set for a strictly complementary
-        vertex only."""
+        vertex, least squares with a residual below :math:`10^{-12} |c|_\infty` for a
+        face), have the signs of optimality (:math:`\ge 0` on upper bounds, :math:`\le 0`
+        on lower bounds, to 1e-10, each weighed by its row's norm against
+        :math:`|c|_\infty`). Returns (z, certified); ``last_unique`` is set for a strictly
+        complementary vertex only."""
         # everything but the point itself depends only on the active set: computed once per
         # active set and kept (the same numbers as computing them anew: a pure cache)
         key = np.sign(lam).tobytes()

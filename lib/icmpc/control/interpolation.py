@@ -173,8 +173,9 @@ class InterpolationControl(InPlaceViews):
     single point :math:`(r_v, c) = (x, 1)`, and a warm-started solver may call it
     infeasible. So: (i) the verdict "outside" comes only from the gauge
     :math:`\max_j F_{N,j} x / g_{N,j} > 1 + tol`, asked when the LP fails (a certified LP
-    optimum proves x in :math:`C_N`), which also proves :math:`(x, 1)` feasible otherwise; (ii) DAQP's optimum is certified by its own multipliers, and anything it does
-    not certify is solved cold by HiGHS; (iii) the optimal face (often a segment of splits)
+    optimum proves x in :math:`C_N`), which also proves :math:`(x, 1)` feasible otherwise;
+    (ii) DAQP's optimum is certified by its own multipliers, and anything it does not
+    certify is solved cold by DAQP, then HiGHS; (iii) the optimal face (often a segment of splits)
     is reduced to one point by a strictly convex QP (:meth:`_split`), so the same state gives
     the same input whatever was solved before; (iv) the input is returned inside U exactly
     (:class:`~icmpc.control.base.InputSet`). The successor's c is then at most
@@ -379,8 +380,8 @@ class ImprovedInterpolationControl(InPlaceViews):
         else:
             h0 = np.concatenate([np.zeros(nF), go, self._gu])
             Hx = np.vstack([-self._FNxA, np.zeros((Fo.shape[0] + self._gu.shape[0], n))])
-        # the last vertex is reused where x stays strictly inside its region: the same bits,
-        # without DAQP, measured faster for the lifted LP only (see StepLP)
+        # kept vertices are reused where x is strictly inside their regions: the same bits,
+        # without DAQP (REUSE regions per variant, as measured: see StepLP)
         self._lp = StepLP(c, G, lb, ub, solver, reuse_regions=REUSE[variant], h0=h0, Hx=Hx)
         self._go_tol = go * (1.0 + OMEGA_TOL)
         if variant == "lifted":
