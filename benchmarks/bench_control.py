@@ -18,9 +18,9 @@ The states come from a closed loop of the controller itself and are timed in the
 each call follows the previous state, as in the loop, so a warm start gets no credit a loop
 would not give. Seven passes, interleaved across all cases (each case's passes spread over
 the whole run, each timed pass after an untimed one over the same states, so caches are
-warm), the best per state; garbage collection off while timing, as in timeit.
-Every method computes the input from the same states (the baselines include the same post-processing, e.g. u = u_v(r_v) +
-K (x - r_v) for IC). Prints a table and writes ``benchmarks/results/control.json`` (objects
+warm), the best per state; garbage collection off while timing, as in timeit. Every
+method computes the input from the same states (the baselines include the same
+post-processing, e.g. u = u_v(r_v) + K (x - r_v) for IC). Prints a table and writes ``benchmarks/results/control.json`` (objects
 with ``case``, ``method``, ``median_us``, ``p90_us`` and, for icmpc rows, ``ratio`` against
 each baseline).
 
