@@ -242,3 +242,23 @@ def test_grid_starts_avoid_the_boundary_and_are_counted_once(cases):
             assert len(np.unique(E[u], axis=0)) == len(u)
             dup = 0 if c.X.dim == 2 or grid % 2 == 0 else grid
             assert len(u) == len(E) - dup, (c.name, grid)
+
+
+def test_the_viewer_names_the_runs_that_coincide():
+    """The comparison recording's text says which runs give the same errors (one line hides
+    the other in the viewer), and only those."""
+    from types import SimpleNamespace
+
+    from icmpc.sections.comparison import _coinciding
+
+    e = np.linspace(-1.0, 1.0, 30).reshape(10, 3)
+    runs = {
+        "ic": SimpleNamespace(error=e),
+        "mpc1": SimpleNamespace(error=e + 1e-12),
+        "mpc2": SimpleNamespace(error=e + 1e-3),
+    }
+    labels = {"ic": "IC", "mpc1": "MPC1", "mpc2": "MPC2"}
+    text = _coinciding(runs, labels)
+    assert "IC and MPC1 give the same errors" in text
+    assert "MPC2" not in text
+    assert _coinciding({"ic": runs["ic"], "mpc2": runs["mpc2"]}, labels) == ""

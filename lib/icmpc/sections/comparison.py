@@ -199,6 +199,27 @@ def _original(
     return metrics, runs, d, errs
 
 
+def _coinciding(runs: dict[str, Any], labels: dict[str, str]) -> str:
+    """A sentence for the viewer naming the runs whose errors are the same to 1e-9 of their
+    scale along the whole run (one line then hides the other), with the largest difference;
+    empty when no two runs coincide."""
+    keys = list(runs)
+    out = []
+    for i, a in enumerate(keys):
+        for b in keys[i + 1 :]:
+            ea, eb = runs[a].error, runs[b].error
+            if ea.shape != eb.shape:
+                continue
+            diff = float(np.abs(ea - eb).max())
+            scale = max(float(np.abs(ea).max()), 1e-300)
+            if diff <= 1e-9 * scale:
+                out.append(
+                    f" {labels[a]} and {labels[b]} give the same errors from this start "
+                    f"(largest difference {diff:.1e}): one line hides the other."
+                )
+    return "".join(out)
+
+
 def run(params: dict[str, Any], out_dir: str | Path = ".") -> SectionResult:
     q = validate(params)
     if q["scheduler"]:
@@ -353,12 +374,7 @@ def run(params: dict[str, Any], out_dir: str | Path = ".") -> SectionResult:
                     "lateral against heading error with the IC's C_N and Omega"
                     + (" (projections on these two errors)" if c.model is not None else "")
                     + ". Series: errors, ω with its bounds, solve time."
-                    + (
-                        " MPC1 and MPC2 are the same controller on a constant reference: one"
-                        " line hides the other."
-                        if c.model is not None and c.name != "figure_eight"
-                        else ""
-                    )
+                    + _coinciding(trajs[c.name], run_labels)
                 ),
             )
         )
