@@ -218,12 +218,17 @@ def mpc_cvxpy(N, Q, R, u_min, u_max, prediction):
     e0p = cp.Parameter(3)
     prob, du = problem(Ap, Bp, urp, e0p)
 
-    def param(arg):
+    def set_parameters(arg):
+        """The Parameters' values for (pose, window); returns the reference inputs."""
         pose, win = arg
         A, B, ur, e0 = data(pose, win)
         for t in range(N):
             Ap[t].value, Bp[t].value = A[t], B[t]
         urp.value, e0p.value = ur, e0
+        return ur
+
+    def param(arg):
+        ur = set_parameters(arg)
         prob.solve()
         return du.value[0] + ur[0]
 
@@ -253,11 +258,7 @@ def mpc_cvxpy(N, Q, R, u_min, u_max, prediction):
         prob.register_solve("CPG", solver.cpg_solve)
 
         def compiled(arg):
-            pose, win = arg
-            A, B, ur, e0 = data(pose, win)
-            for t in range(N):
-                Ap[t].value, Bp[t].value = A[t], B[t]
-            urp.value, e0p.value = ur, e0
+            ur = set_parameters(arg)
             prob.solve(method="CPG", eps_abs=1e-6, eps_rel=1e-6)
             return du.value[0] + ur[0]
 

@@ -353,7 +353,6 @@ class StepLP(InPlaceViews):
         x and the last vertex is reused where x is strictly inside its region."""
         t0 = time.perf_counter()
         if self.solver == "daqp":
-            self._bu[self._nb :] = h
             scale = 0.0
             if x is not None and self._param is not None:
                 scale = 1.0 + self._a0 + self._a1 * max(map(abs, x.tolist()), default=0.0)
@@ -383,6 +382,7 @@ class StepLP(InPlaceViews):
                             return z, time.perf_counter() - t0, 1
             else:
                 x = None
+            self._bu[self._nb :] = h  # DAQP's upper bounds (not needed for a kept vertex)
             self.last_unique = False
             warm = self._model is not None
             z, flag, certified = self._daqp(h, x, scale, cold=not warm)
