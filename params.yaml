@@ -64,6 +64,7 @@ comparison:        # the fair IC-versus-MPC study (issue 8): IC, MPC1 and MPC2 o
   volume_seed: 0
   batch_starts: 100000       # the explicit IC's volume from batch closed loops (1000000: ~30 s per task)
   timing_states: 200         # states per task on which every controller's step is timed
+  tube_volume_lps: 300       # support LPs per task bounding the tube MPC's feasible-set volume
   # MPC1 against MPC2 where they differ (the study's figure eight, these two references in
   # the robot frame, and the original's world-frame MPC on the circle and the figure eight)
   pairs:

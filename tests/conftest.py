@@ -18,6 +18,7 @@ SMALL_BUILD = {
     "comparison.grid": 6,
     "comparison.timing_states": 30,
     "comparison.batch_starts": 5_000,
+    "comparison.tube_volume_lps": 40,
     "comparison.pairs": {"starts": 30, "seed": 1},
 }
 

@@ -98,6 +98,28 @@ def test_volume_summary_counts_intervals_and_paired_differences(cases):
     assert lr["n"] == 30 and lr["mean"] == pytest.approx(np.log(0.5))
 
 
+def test_a_feasible_set_known_by_bounds_is_shown_as_its_interval(cases):
+    """The tube MPC's feasible-set volume is an interval (inner and outer polytope): kept as
+    such in the summary, printed as [lo, hi] in the volume table, compared with C_N in the
+    region-of-attraction verdict."""
+    c = next(x for x in cases if x.name == "line")
+    ic = ["converged"] * 30 + ["infeasible"] * 70
+    tb = ["converged"] * 10 + ["infeasible"] * 90
+    res = {"ic": _results(ic), "tube": _results(tb)}
+    out = volume_summary(c, res, {"ic": 4.0, "tube": (0.98, 1.03)})
+    assert out["tube"]["feasible_set_volume"] is None
+    assert out["tube"]["feasible_set_volume_bounds"] == [0.98, 1.03]
+    assert "feasible_set_volume_bounds" not in out["ic"]
+    study = {"line": {"volume": out, "skipped": {}}}
+    table = report.volume_table(study)
+    row = next(r for r in table.splitlines() if "&" in r and r.split("&")[1].strip() == "tube MPC")
+    assert "[0.98, 1.03]" in row, row
+    text = report.guarantee_verdicts(study, {})
+    para = next(p for p in text.split("\n\n") if "converges from more starts" in p)
+    assert "between $0.98$ and $1.03$" in para and "$24.5$ to $25.75" in para
+    assert "(smaller than $C_N$)" in para, para
+
+
 def _study(diff: int, viol_nominal: int = 3) -> dict:
     """A synthetic study: the RC-MPC converges from ``diff`` more (or fewer) of 400 starts
     than IC, with 40 discordant pairs in all."""

@@ -491,6 +491,37 @@ def test_feasible_set_matches_independent_formulation(setup):
     assert np.min(np.linalg.eigvalsh(P)) > 0
 
 
+def test_feasible_set_bounds_enclose_the_independent_feasible_set(setup):
+    """The inner polytope's vertices are feasible states of our own formulation (an LP with
+    e fixed), the outer polytope's rows bound our formulation's support in their direction
+    (its LP), and the volumes are ordered: inner <= outer, both inside X."""
+    b = setup
+    ind = b.ind
+    bounds = b.tube.feasible_set_bounds(40)
+    assert bounds.lps == 40 and not bounds.exact
+    for v in bounds.inner.vertices:
+        lo = np.full(ind.dim, -np.inf)
+        hi = np.full(ind.dim, np.inf)
+        lo[:3] = hi[:3] = v
+        res = linprog(
+            np.zeros(ind.dim),
+            A_ub=ind.G,
+            b_ub=ind.h + 1e-7 * ind.scale,
+            A_eq=ind.E,
+            b_eq=np.zeros(ind.E.shape[0]),
+            bounds=list(zip(lo, hi, strict=True)),
+            method="highs",
+        )
+        assert res.status == 0, (v, res.message)
+    F, g = bounds.outer.F, bounds.outer.g
+    for f, gi in zip(F, g, strict=True):
+        assert float(ind.extreme(f) @ f) <= gi + 1e-9 * float(np.max(ind.e_max)), f
+    v_in, v_out = bounds.volume
+    assert 0 < v_in <= v_out <= float(np.prod(2 * ind.e_max))
+    with pytest.raises(DimensionError, match="at least 6"):
+        b.tube.feasible_set_bounds(5)
+
+
 # --------------------------------------------------------------------------- 3. one step
 def random_feasible(b: Built, count: int, rng) -> np.ndarray:
     """Random points of the feasible set: convex combinations of its extreme points, scaled

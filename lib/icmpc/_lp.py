@@ -18,29 +18,47 @@ from numpy.typing import NDArray
 
 from .errors import SolverError
 
-__all__ = ["LPResult", "solve_lp"]
+__all__ = ["LPResult", "SupportLP", "solve_lp"]
 
 _INF = highspy.kHighsInf
 _highs: highspy.Highs | None = None
 
 
+def _new_highs() -> highspy.Highs:
+    """A silent HiGHS instance without presolve (its banner goes to /dev/null)."""
+    sys.stdout.flush()
+    saved = os.dup(1)
+    try:
+        with open(os.devnull, "w") as devnull:
+            os.dup2(devnull.fileno(), 1)
+            h = highspy.Highs()  # type: ignore[no-untyped-call]
+    finally:
+        os.dup2(saved, 1)
+        os.close(saved)
+    h.silent()
+    h.setOptionValue("presolve", "off")
+    return h
+
+
 def _solver() -> highspy.Highs:
-    """One silent HiGHS instance, created on first use (its banner goes to /dev/null)."""
+    """One silent HiGHS instance, created on first use."""
     global _highs
     if _highs is None:
-        sys.stdout.flush()
-        saved = os.dup(1)
-        try:
-            with open(os.devnull, "w") as devnull:
-                os.dup2(devnull.fileno(), 1)
-                h = highspy.Highs()  # type: ignore[no-untyped-call]
-        finally:
-            os.dup2(saved, 1)
-            os.close(saved)
-        h.silent()
-        h.setOptionValue("presolve", "off")
-        _highs = h
+        _highs = _new_highs()
     return _highs
+
+
+def _colwise(lp: highspy.HighsLp, A: NDArray[np.float64]) -> None:
+    """Store the dense matrix A column-wise (CSC) in ``lp``."""
+    nv = A.shape[1]
+    nz_rows, nz_cols = np.nonzero(A.T)
+    order = np.lexsort((nz_cols, nz_rows))
+    cols, rows = nz_rows[order], nz_cols[order]
+    start = np.searchsorted(cols, np.arange(nv + 1))
+    lp.a_matrix_.format_ = highspy.MatrixFormat.kColwise
+    lp.a_matrix_.start_ = start.astype(np.int32)
+    lp.a_matrix_.index_ = rows.astype(np.int32)
+    lp.a_matrix_.value_ = A[rows, cols]
 
 
 @dataclass(frozen=True)
@@ -102,15 +120,7 @@ def solve_lp(
     if A.shape[0]:
         lp.row_lower_ = np.concatenate(lo)
         lp.row_upper_ = np.concatenate(hi)
-        # column-wise (CSC) storage of the dense matrix
-        nz_rows, nz_cols = np.nonzero(A.T)
-        order = np.lexsort((nz_cols, nz_rows))
-        cols, rows = nz_rows[order], nz_cols[order]
-        start = np.searchsorted(cols, np.arange(nv + 1))
-        lp.a_matrix_.format_ = highspy.MatrixFormat.kColwise
-        lp.a_matrix_.start_ = start.astype(np.int32)
-        lp.a_matrix_.index_ = rows.astype(np.int32)
-        lp.a_matrix_.value_ = A[rows, cols]
+        _colwise(lp, A)
     h.passModel(lp)
     h.run()
     status = h.getModelStatus()
@@ -144,3 +154,61 @@ def solve_lp(
         f"HiGHS returned status {h.modelStatusToString(status)!r} on an LP with "
         f"{nv} variables and {A.shape[0]} constraints"
     )
+
+
+class SupportLP:
+    r"""The support of a fixed bounded polyhedron in many directions:
+    :math:`h(d) = \max\{d^T x_{keep} : A x \le b\}`, the model passed to HiGHS once and
+    each new direction solved from the previous optimal basis (only the objective changes, so
+    the old basis stays primal feasible and nearby directions take a few pivots; about 3x
+    faster than cold LPs over the tube MPC's lifted set). A warm solve that does not end
+    optimal is repeated cold; the answer is an optimum either way, so only ties between
+    optimal points can depend on the order of the directions.
+
+    Parameters
+    ----------
+    A, b
+        The polyhedron :math:`\{x : A x \le b\}` (bounded in the ``keep`` coordinates and
+        not empty).
+    keep
+        The coordinates the directions act on.
+    """
+
+    def __init__(
+        self, A: NDArray[np.float64], b: NDArray[np.float64], keep: list[int] | NDArray[np.int64]
+    ) -> None:
+        A = np.asarray(A, dtype=float)
+        b = np.asarray(b, dtype=float)
+        self.keep = np.asarray(keep, dtype=np.int32)
+        self.calls = 0
+        nv = A.shape[1]
+        lp = highspy.HighsLp()
+        lp.num_col_ = nv
+        lp.num_row_ = A.shape[0]
+        lp.col_cost_ = np.zeros(nv)
+        lp.col_lower_ = np.full(nv, -_INF)
+        lp.col_upper_ = np.full(nv, _INF)
+        lp.row_lower_ = np.full(A.shape[0], -_INF)
+        lp.row_upper_ = b
+        _colwise(lp, A)
+        self._h = _new_highs()
+        self._h.passModel(lp)
+
+    def __call__(self, d: NDArray[np.float64]) -> tuple[NDArray[np.float64], float]:
+        """The maximiser's ``keep`` coordinates and the support value in direction d."""
+        h = self._h
+        d = np.asarray(d, dtype=float)
+        h.changeColsCost(len(self.keep), self.keep, -d)
+        self.calls += 1
+        for cold in (False, True):
+            if cold:
+                h.clearSolver()
+            h.run()
+            if h.getModelStatus() == highspy.HighsModelStatus.kOptimal:
+                x = np.array(h.getSolution().col_value, dtype=float)[self.keep]
+                return x, float(d @ x)
+        raise SolverError(
+            f"SupportLP: HiGHS returned {h.modelStatusToString(h.getModelStatus())!r} on a "
+            f"support LP in direction {np.array2string(d, precision=4)}, warm and cold: the "
+            "set is empty or unbounded in that direction"
+        )

@@ -779,6 +779,11 @@ class Comparison(_TrackingDesign):
         "iid uniform starts per task for the explicit IC's region-of-attraction volume, run "
         "as batch closed loops (icmpc.batch; 10^6 take about half a minute per task)",
     )
+    tube_volume_lps: int = pos_int(
+        300,
+        "support LPs per task for the bounds on the tube MPC's feasible-set volume (an inner "
+        "and an outer polytope; about 0.03 s each, the interval narrows as they grow)",
+    )
     timing_states: int = pos_int(
         200,
         "states per task (in C_N, outside Omega) on which every controller's step is timed "
@@ -796,6 +801,11 @@ class Comparison(_TrackingDesign):
     def _checks(self) -> Self:
         if self.grid < 2:
             raise ValueError(f"grid must be at least 2, got {self.grid}")
+        if self.tube_volume_lps < 6:
+            raise ValueError(
+                f"tube_volume_lps must be at least 6 (plus and minus each axis), got "
+                f"{self.tube_volume_lps}"
+            )
         if self.scheduler and not re.fullmatch(r"[a-z]+://\S+|[\w.\-]+:\d+", self.scheduler):
             raise ValueError(
                 f'scheduler must be a Dask scheduler address such as tcp://host:8786 (or "" '

@@ -54,10 +54,17 @@ from numpy.typing import ArrayLike, NDArray
 from scipy.spatial import ConvexHull, HalfspaceIntersection, QhullError
 
 from ._check import as_float_array, positive_float, positive_int, real_float, show
-from ._lp import solve_lp
+from ._lp import SupportLP, solve_lp
 from .errors import DimensionError, EmptySetError, IcmpcError, SolverError, UnboundedSetError
 
-__all__ = ["MEMORY_LIMIT", "Polytope", "distinct_rows", "joggle_count", "memory_limit"]
+__all__ = [
+    "MEMORY_LIMIT",
+    "Polytope",
+    "ProjectionBounds",
+    "distinct_rows",
+    "joggle_count",
+    "memory_limit",
+]
 
 Array = NDArray[np.float64]
 
@@ -1316,19 +1323,7 @@ class Polytope:
         merge"), it is retried joggled, and then the projection is computed by support LPs;
         inside Fourier–Motzkin, redundancy falls back to one LP per row. No qhull error reaches
         the caller: what cannot be computed raises :class:`~icmpc.errors.SolverError`."""
-        if isinstance(dims, (str, bytes)) or not isinstance(dims, Sequence | np.ndarray):
-            raise DimensionError(
-                f"project: dims must be a sequence of coordinate indices, got {show(dims)}"
-            )
-        if any(
-            isinstance(i, (bool, np.bool_)) or not isinstance(i, (int, np.integer)) for i in dims
-        ):
-            raise DimensionError(f"project: dims must be integers, got {show(list(dims))}")
-        keep = [int(i) for i in dims]
-        if not keep or len(set(keep)) != len(keep) or min(keep) < 0 or max(keep) >= self.dim:
-            raise DimensionError(
-                f"project: dims must be distinct indices in 0..{self.dim - 1}, got {list(dims)}"
-            )
+        keep = self._dims_of("project", dims)
         if method not in ("auto", "vertex", "fm", "lp"):
             raise DimensionError(
                 f"project: method must be 'auto', 'vertex', 'lp' or 'fm', got {show(method)}"
@@ -1342,6 +1337,127 @@ class Polytope:
             except SolverError:
                 pass  # qhull gave up even joggled: the support-LP route needs no vertices
         return _project_by_lps(self, keep)
+
+    def _dims_of(self, who: str, dims: object) -> list[int]:
+        if isinstance(dims, (str, bytes)) or not isinstance(dims, Sequence | np.ndarray):
+            raise DimensionError(
+                f"{who}: dims must be a sequence of coordinate indices, got {show(dims)}"
+            )
+        if any(
+            isinstance(i, (bool, np.bool_)) or not isinstance(i, (int, np.integer)) for i in dims
+        ):
+            raise DimensionError(f"{who}: dims must be integers, got {show(list(dims))}")
+        keep = [int(i) for i in dims]
+        if not keep or len(set(keep)) != len(keep) or min(keep) < 0 or max(keep) >= self.dim:
+            raise DimensionError(
+                f"{who}: dims must be distinct indices in 0..{self.dim - 1}, got {list(dims)}"
+            )
+        return keep
+
+    def project_bounds(
+        self, dims: Sequence[int], max_lps: int = 300, tol: float = 1e-7
+    ) -> ProjectionBounds:
+        r"""An inner and an outer polytope of the projection onto ``dims``, from at most
+        ``max_lps`` support LPs: the convex-hull method of :meth:`project` (Lassez & Lassez,
+        1992) stopped at a budget, for projections whose exact form has more vertices than
+        one can afford LPs (the tube MPC's feasible set, a projection from 67 dimensions).
+
+        Each LP maximises a direction :math:`d` over the set and gives a point :math:`y_d`
+        of the projection and its support :math:`h(d)`. Then
+
+        .. math::
+
+            \operatorname{conv}\{y_d\} \;\subseteq\; \pi(P) \;\subseteq\;
+            \{y : d^T y \le h(d) + \mu \ \forall d\},
+
+        with a margin :math:`\mu` of 10 ``tol`` times the set's scale for the LPs'
+        tolerances. The directions: plus and minus each axis and the diagonals, then the
+        facet normals of the inner hull, round after round (a facet whose LP does not move it is
+        a facet of the projection). When every facet is settled
+        within the budget, ``exact`` is true and the inner polytope is the projection.
+        The LPs are warm-started (:class:`~icmpc._lp.SupportLP`).
+
+        Returns
+        -------
+        ProjectionBounds
+            ``inner``, ``outer``, ``exact`` and the number of LPs solved.
+        """
+        keep = self._dims_of("project_bounds", dims)
+        max_lps = positive_int("project_bounds", "max_lps", max_lps)
+        tol = positive_float("project_bounds", "tol", tol)
+        self._require("project_bounds")
+        k = len(keep)
+        if max_lps < 2 * k:
+            raise DimensionError(
+                f"project_bounds: max_lps must be at least {2 * k} (plus and minus each of "
+                f"the {k} axes, so that the outer polytope is bounded), got {max_lps}"
+            )
+        if k == 1:
+            P = self.project(keep, method="lp")
+            return ProjectionBounds(P, P, True, 2)
+        F, g, _ = self._normalized
+        x0, sc = _frame(F, g)
+        lp = SupportLP(F, (g - F @ x0) / sc, keep)
+        xk = x0[keep]
+        pts: list[Array] = []
+        rows: list[tuple[Array, float]] = []
+
+        def probe(d: Array) -> tuple[Array, float]:
+            y, v = lp(d)
+            pts.append(y)
+            rows.append((d, v))
+            return y, v
+
+        starts = [s * e for e in np.eye(k) for s in (1.0, -1.0)]
+        if k <= 4:  # and the 2^k diagonals
+            signs = np.array(np.meshgrid(*[[1.0, -1.0]] * k)).reshape(k, -1).T
+            starts += list(signs / np.sqrt(k))
+        for d in starts[:max_lps]:
+            probe(d)
+        scale = max(1.0, float(np.max(np.abs(np.array(pts)))))
+        # make the inner set full-dimensional: query the normals of its affine hull
+        for _ in range(k):
+            _, U, r = _affine_basis(np.array(pts))
+            if r == k or lp.calls >= max_lps:
+                break
+            before = len(pts)
+            for d in U[:, r:].T:
+                for s_ in (1.0, -1.0):
+                    if lp.calls < max_lps:
+                        probe(s_ * d)
+            if len(pts) == before:
+                break
+        done: set[tuple[float, ...]] = set()
+        exact = False
+        if _affine_basis(np.array(pts))[2] < k:  # flat (or the budget ran out): not refined
+            exact = lp.calls < max_lps
+        else:
+            while lp.calls < max_lps:
+                Fi, gi, _ = _hull(np.array(pts))
+                grew = False
+                for f, hh in zip(Fi, gi, strict=True):
+                    key = tuple(np.round(np.concatenate([f, [hh]]), 10))
+                    if key in done:
+                        continue
+                    if lp.calls >= max_lps:
+                        break
+                    _, val = probe(f)
+                    if val > hh + tol * scale:
+                        grew = True
+                    else:
+                        pts.pop()  # the facet stands: its optimum adds no point
+                        done.add(key)
+                if not grew and lp.calls < max_lps:
+                    exact = True
+                    break
+        V = xk + sc * np.array(pts)
+        inner = Polytope.from_vertices(V)
+        D = np.array([d for d, _ in rows])
+        h = np.array([v for _, v in rows])
+        outer = Polytope(D, D @ xk + sc * (h + 10 * tol * scale))
+        if exact:
+            outer = inner
+        return ProjectionBounds(inner, outer, exact, lp.calls)
 
     def _vertices_qhull(self) -> Array:
         """The vertices by qhull only (default, then joggled): :class:`SolverError` if both
@@ -1397,6 +1513,22 @@ class Polytope:
                 f"{op}: dimensions differ ({self.dim} vs {other.dim}); both sets must live in "
                 "the same space"
             )
+
+
+@dataclass(frozen=True)
+class ProjectionBounds:
+    """What :meth:`Polytope.project_bounds` returns: polytopes inside and around a projection,
+    whether they coincide (the projection is exact) and the number of LPs solved."""
+
+    inner: Polytope
+    outer: Polytope
+    exact: bool
+    lps: int
+
+    @property
+    def volume(self) -> tuple[float, float]:
+        """The projection's volume lies in this interval (lower, upper)."""
+        return float(self.inner.volume), float(self.outer.volume)
 
 
 def _certified(P: Polytope, V: Array, tol: float | None, who: str) -> Polytope:

@@ -781,7 +781,19 @@ def volume_table(study: dict[str, Any]) -> str:
                 f"${_pct(e['share'])}$",
                 f"${_ci(e['share_lo'], e['share_hi'])}$",
                 f"${fmt(e['volume'])}$",
-                f"${fmt(fv)}$" if fv is not None else "--",
+                f"${fmt(fv)}$"
+                if fv is not None
+                else (
+                    "$"
+                    + _ci(
+                        e["feasible_set_volume_bounds"][0],
+                        e["feasible_set_volume_bounds"][1],
+                        pct=False,
+                    )
+                    + "$"
+                    if e.get("feasible_set_volume_bounds")
+                    else "--"
+                ),
                 f"${e['violated']}$",
                 f"${e['refused_at_start']}$",
             ]
@@ -879,12 +891,32 @@ def guarantee_verdicts(
         if verdicts and all(x == "not shown" for x in verdicts)
         else "holds for some pairs only"
     )
+    sizes = []
+    for c in tube_tasks:
+        v = study[c]["volume"]
+        b = v["tube"].get("feasible_set_volume_bounds")
+        cn = v["ic"].get("feasible_set_volume")
+        if b and cn:
+            rel = "smaller than" if b[1] < cn else "larger than" if b[0] > cn else "as large as"
+            sizes.append(
+                rf"on the {STUDY_CASES[c]} between ${fmt(b[0])}$ and ${fmt(b[1])}$, "
+                rf"${fmt(100 * b[0] / cn)}$ to ${fmt(100 * b[1] / cn)}\,\%$ of the IC's "
+                rf"$C_N$ ({rel} $C_N$)"
+            )
     out.append(
         r"\emph{MPC converges from more starts (equal guarantees).} The claim "
         + word
         + ": "
         + "; ".join(parts)
         + "."
+        + (
+            " The volume of the tube MPC's own feasible set (the states from which a tube "
+            "exists), bounded by an inner and an outer polytope from support LPs, lies "
+            + "; ".join(sizes)
+            + "."
+            if sizes
+            else ""
+        )
         + (
             " The tube MPC is left out of the "
             + ", ".join(f"{STUDY_CASES[c]} ({r})" for c, r in skipped.items() if r)

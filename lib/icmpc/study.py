@@ -46,6 +46,7 @@ from __future__ import annotations
 import contextlib
 import hashlib
 import pickle
+from collections.abc import Mapping
 from dataclasses import dataclass, field
 from functools import cached_property
 from typing import Any
@@ -755,14 +756,16 @@ def volume_starts(case: Case, n: int, seed: int) -> Array:
 def volume_summary(
     case: Case,
     results: dict[str, list[dict[str, Any]]],
-    feasible_volumes: dict[str, float | None],
+    feasible_volumes: Mapping[str, float | tuple[float, float] | None],
     level: float = 0.95,
 ) -> dict[str, Any]:
     r"""The region-of-attraction volumes of one task from the uniform starts: for every
     controller the share of starts from which it converged, times the box's volume, with
     the Clopper-Pearson interval (:func:`icmpc.stats.volume_estimate`), the number of loops
     that violated a constraint and of starts refused at the first step, and (guaranteed
-    controllers whose feasible set is a polytope) the exact volume of that set; and, start by
+    controllers whose feasible set is a polytope) the exact volume of that set, or for a set
+    known only between an inner and an outer polytope (the tube MPC's) the two volumes,
+    ``feasible_set_volume_bounds``; and, start by
     start, every controller's converged share against the IC's (Newcombe's paired
     interval, :func:`icmpc.stats.paired_proportion_difference`) and its tracking cost against
     the IC's on the starts from which both converge (:func:`icmpc.stats.
@@ -782,7 +785,11 @@ def volume_summary(
         est["refused_at_start"] = int(sum(r["infeasible_at"] == 0 for r in res))
         est["guaranteed"] = key in GUARANTEED
         fv = feasible_volumes.get(key)
-        est["feasible_set_volume"] = None if fv is None else float(fv)
+        if isinstance(fv, tuple):  # bounds: an inner and an outer polytope's volumes
+            est["feasible_set_volume"] = None
+            est["feasible_set_volume_bounds"] = [float(fv[0]), float(fv[1])]
+        else:
+            est["feasible_set_volume"] = None if fv is None else float(fv)
         out[key] = est
     if "ic" in results:
         for key in results:

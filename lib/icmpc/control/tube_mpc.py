@@ -80,7 +80,7 @@ from .._check import positive_float, positive_int
 from .._lp import solve_lp
 from ..errors import DimensionError, EmptySetError, InfeasibleError, SolverError
 from ..models import TrackingModel
-from ..polytope import Polytope
+from ..polytope import Polytope, ProjectionBounds
 from ..sets import lqr_invariant_set
 from .base import InPlaceViews, InputSet, MPCResult, check_state, fast_result
 from .interpolation import ICDesign
@@ -402,12 +402,7 @@ class TubeMPC(InPlaceViews):
         from ..sets import sphere_directions
 
         D = sphere_directions(3, max(k, 6))
-        n0, G, h = self._n0, self._G, self._h
-        A = np.zeros((G.shape[0] + self._Fx.shape[0], 3 + self._dim))
-        A[:n0, :3] = -self._Fs0
-        A[: G.shape[0], 3:] = G
-        A[G.shape[0] :, :3] = self._Fx
-        b = np.concatenate([h, self._gx])
+        A, b = self._lifted()
         hd = np.empty(D.shape[0])
         for i, d in enumerate(D):
             res = solve_lp(-np.concatenate([d, np.zeros(self._dim)]), A, b)
@@ -415,6 +410,34 @@ class TubeMPC(InPlaceViews):
                 raise SolverError(f"TubeMPC: the support LP of the feasible set is {res.status}")
             hd[i] = -res.fun
         return D, hd + 1e-6 * (1.0 + np.abs(hd))
+
+    def _lifted(self) -> tuple[Array, Array]:
+        """Rows A (e, y) <= b of the lifted set {(e, y): e in X, y a tube from e}: its
+        projection onto e is the feasible set."""
+        n0, G, h = self._n0, self._G, self._h
+        A = np.zeros((G.shape[0] + self._Fx.shape[0], 3 + self._dim))
+        A[:n0, :3] = -self._Fs0
+        A[: G.shape[0], 3:] = G
+        A[G.shape[0] :, :3] = self._Fx
+        return A, np.concatenate([h, self._gx])
+
+    def feasible_set_bounds(self, max_lps: int = 300) -> ProjectionBounds:
+        r"""Polytopes inside and around the tube MPC's feasible set in e (the states from
+        which a tube exists), from at most ``max_lps`` support LPs over the lifted set
+        (:meth:`~icmpc.polytope.Polytope.project_bounds`). The feasible set is a polytope,
+        the projection of the lifted set from :math:`3 + 3 + 3N + 1` dimensions onto e; its
+        exact form has more vertices than LPs one can afford (about 0.03 s each, warm, at
+        N = 20), so its volume is given as the interval ``bounds.volume``.
+
+        Raises
+        ------
+        EmptySetError
+            If no tube exists from any state (the lifted set is empty)."""
+        A, b = self._lifted()
+        P = Polytope(A, b)
+        if P.is_empty:
+            raise EmptySetError("TubeMPC: no tube exists from any state: the feasible set is empty")
+        return P.project_bounds([0, 1, 2], max_lps=positive_int("TubeMPC", "max_lps", max_lps))
 
     def _outside_outer(self, x: Array) -> bool:
         return self._outer is not None and bool(np.any(self._outer[0] @ x > self._outer[1]))

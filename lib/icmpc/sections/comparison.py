@@ -509,9 +509,11 @@ def run(params: dict[str, Any], out_dir: str | Path = ".") -> SectionResult:
             entry["mpc1_vs_mpc2"] = paired(res_u["mpc1"], res_u["mpc2"])
         # the region-of-attraction volumes from the uniform starts, with the exact volumes of
         # the guaranteed controllers' feasible sets where they are polytopes
-        fvol: dict[str, float | None] = {"ic": float(c.design.C_N.volume)}
+        fvol: dict[str, float | tuple[float, float] | None] = {"ic": float(c.design.C_N.volume)}
         if "rcmpc" in c.controllers:
             fvol["rcmpc"] = float(c.shared("rcmpc").feasible_set().volume)
+        if "tube" in c.controllers:  # a projection from 67-D: an interval from support LPs
+            fvol["tube"] = c.shared("tube").feasible_set_bounds(q["tube_volume_lps"]).volume
         vres = {key: vgrouped[(c.name, key)] for key in c.controllers}
         entry["volume"] = volume_summary(c, vres, fvol)
         if c.model is not None:  # the explicit IC from many more starts, in batch
