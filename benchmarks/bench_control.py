@@ -43,6 +43,7 @@ from pathlib import Path
 from typing import Any
 
 import cvxpy as cp
+import daqp
 import numpy as np
 
 from icmpc.control import (
@@ -366,6 +367,23 @@ def main(argv: list[str] | None = None) -> int:
         timed.append(t)
         return t
 
+    def daqp_floor(qp: Any) -> Callable[[Any], object]:
+        """DAQP alone on an MPC's condensed QP (its shifted form): the bounds from the same
+        product with the state, one kept workspace, warm from the last active set."""
+        nc = qp.n_con
+        v0 = qp.c.copy()
+        model = daqp.Model()
+        model.settings = {"primal_tol": 1e-10}
+        model.setup(qp.H, None, qp.A, v0[:nc], v0[nc : 2 * nc])
+
+        def solve(x: Any) -> object:
+            v = qp.Mx.dot(x)
+            v += qp.c
+            model.update(bupper=v[:nc], blower=v[nc : 2 * nc])
+            return model.solve()
+
+        return solve
+
     def compare(
         case: str,
         ours: Callable[[Any], object],
@@ -496,6 +514,16 @@ def main(argv: list[str] | None = None) -> int:
     rc3 = RobustConstraintMPC(tm, dt3, Q3, R3, 20)
     tube3 = TubeMPC(tm, dt3, Q3, R3, 20)
     m13 = TrackingMPC(tm, Q3, R3, 20, dt3.Omega, prediction="frozen")
+    # MPC1's wrapper against DAQP on the same condensed QP (issue 18, item 3: at most 5 us
+    # above it): the same product for the bounds, the same warm workspace, nothing else
+    compare(
+        "tracking_mpc1_3d",
+        lambda e: m13.control(e, win),
+        st3,
+        {"icmpc-daqp-floor": daqp_floor(m13._qp_for(*m13._window(win)))},
+        60,
+        {},
+    )
     st_t: list[Any] = []
     for v in dt3.C_N.vertices[:: max(1, len(dt3.C_N.vertices) // 12)]:
         for scale in (0.9, 0.7, 0.5, 0.35, 0.25):
@@ -637,7 +665,14 @@ def main(argv: list[str] | None = None) -> int:
         for _ in range(20):
             st_r.append(e)
             e = Ar @ e + Br @ lmpc.control(e).u
-    compare("linear_mpc_robot_N20", lmpc.control, st_r[: args.steps], {}, 15, {})
+    compare(
+        "linear_mpc_robot_N20",
+        lmpc.control,
+        st_r[: args.steps],
+        {"icmpc-daqp-floor": daqp_floor(lmpc._qp)},
+        15,
+        {},
+    )
 
     measure()
     args.out.parent.mkdir(parents=True, exist_ok=True)

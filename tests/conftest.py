@@ -23,6 +23,23 @@ SMALL_BUILD = {
 }
 
 
+#: modules whose tests read the built pipeline through a fixture pytest cannot see statically
+PIPELINE_MODULES = ("test_readme", "test_report_layout")
+
+
+def pytest_collection_modifyitems(config: pytest.Config, items: list[pytest.Item]) -> None:
+    """Under pytest-xdist (``--dist loadgroup``), the tests that use one costly session
+    fixture run in one worker, which builds it once: the pipeline (a small `dvc repro`) and
+    the study's small tasks."""
+    for item in items:
+        names = set(getattr(item, "fixturenames", ()))
+        module = item.module.__name__.rsplit(".", 1)[-1] if item.module else ""
+        if "pipeline" in names or module in PIPELINE_MODULES:
+            item.add_marker(pytest.mark.xdist_group("pipeline"))
+        elif "small_cases" in names:
+            item.add_marker(pytest.mark.xdist_group("small_cases"))
+
+
 @pytest.fixture(scope="session")
 def pipeline(tmp_path_factory: pytest.TempPathFactory) -> Path:
     """The checkout itself when its pipeline is up to date (`make report` ran: nothing is

@@ -237,6 +237,7 @@ SMALL = {
         "pairs": {"starts": 4},
         "batch_starts": 2000,
         "timing_states": 5,
+        "tube_volume_lps": 8,
     },
     "ic_tracking": {"steps": 12, "N": 3, "directions": 30},
 }

@@ -224,6 +224,14 @@ def test_parameter_tables_shared_keys_once_and_no_raw_names():
     assert r"\texttt{seed.v}" in cmp_tex and "2-D problem: speed" in cmp_tex
     assert "random seed of the speed sequence" not in cmp_tex
     assert "random seed of the speed sequence" in report.params_table("robust_ic", own["robust_ic"])
+    # the comparison's references, the same as the tracking IC's: one row pointing there
+    refs = ["line", "circle", "figure_eight"]
+    short = report.params_table(
+        "comparison", {k: v for k, v in own["comparison"].items() if k not in refs}, refs
+    )
+    row = next(r for r in short.splitlines() if r.startswith("the references"))
+    assert "(line, circle, figure eight)" in row and r"Table~\ref{tab:params-ic_tracking}" in row
+    assert r"\texttt{line.e\_max}" not in short
 
 
 def test_prose_macros_name_values_in_words():

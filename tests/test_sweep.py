@@ -107,6 +107,10 @@ SMALL = [
     "directions=30",
     "--set",
     "steps=12",
+    "--set",
+    "timing_states=4",
+    "--set",
+    "tube_volume_lps=8",
 ]
 
 
@@ -215,7 +219,9 @@ def test_a_lost_worker_is_retried_and_said(capsys):
     assert json.dumps(box["result"], sort_keys=True) == json.dumps(expected, sort_keys=True)
     err = capsys.readouterr().err
     assert f"comparison: worker {victim} lost; its tasks are retried (results unchanged)" in err
-    assert err.strip().splitlines()[-1] == "comparison: 60/60 closed loops"
+    assert re.fullmatch(
+        r"comparison: 60/60 closed loops, [0-9.e+]+/s, done in \d+ s", err.strip().splitlines()[-1]
+    ), err
 
 
 @contextlib.contextmanager
@@ -299,3 +305,18 @@ def test_icmpc_sweep_lost_scheduler_is_one_line(tmp_path):
     ), err[-3000:]
     assert "nothing was written" in err and "Traceback" not in err
     assert not (out / "results").exists() or not any((out / "results").rglob("*.*"))
+
+
+@pytest.mark.parametrize(
+    ("done", "total", "elapsed", "line"),
+    [
+        (10, 100, 5.0, "2/s, about 45 s left"),
+        (1, 1000, 0.5, "2/s, about 8 min 20 s left"),
+        (3, 100_000, 1.0, "3/s, about 9 h 15 min left"),
+        (60, 60, 125.0, "0.48/s, done in 2 min 05 s"),
+    ],
+)
+def test_progress_tells_rate_and_time_left(done, total, elapsed, line):
+    from icmpc.sweep import _rate_eta
+
+    assert _rate_eta(done, total, elapsed) == line

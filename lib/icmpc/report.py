@@ -348,6 +348,8 @@ SECTION_PARAM_LABELS = {
         "timing_states",
     ): r"states per task timed side by side (in $C_N$, outside $\Omega$)",
     ("comparison", "volume_starts"): "uniform random starts per task (volumes)",
+    ("comparison", "batch_starts"): "uniform starts per task of the explicit IC in batch",
+    ("comparison", "tube_volume_lps"): "support LPs bounding the tube MPC's feasible set",
     ("comparison", "volume_seed"): "random seed of the uniform starts",
     ("robust_ic", "seed"): "random seed of the speed sequence",
 }
@@ -401,15 +403,23 @@ def fmt_prose(v: Any) -> str:
     return fmt_param(v)
 
 
-def params_table(sec: str, params: dict[str, Any]) -> str:
+def params_table(sec: str, params: dict[str, Any], as_tracking: Sequence[str] = ()) -> str:
     """A table of a section's parameters, as wide as the text: meaning, key in params.yaml
     (``a.b``: entry b of the mapping a), value. Software settings
-    (:data:`SOFTWARE_KEYS`) are left out."""
+    (:data:`SOFTWARE_KEYS`) are left out. ``as_tracking``: reference keys whose values are
+    the tracking IC's, listed in one row that points to its table."""
     rows = []
     skip = SOFTWARE_KEYS.get(sec, set())
     for k, parent, v in _flat({k: v for k, v in params.items() if k not in skip}):
         key = k.replace("_", r"\_")
         rows.append(rf"{_param_label(sec, k, parent)} & \texttt{{{key}}} & {_param_value(v)} \\")
+    if as_tracking:
+        keys = ", ".join(r"\texttt{" + k.replace("_", r"\_") + "}" for k in as_tracking)
+        names = ", ".join(TRACKING_REFS.get(k, k.replace("_", " ")) for k in as_tracking)
+        rows.append(
+            rf"the references ({names}) & {keys} & as the tracking IC's, "
+            r"Table~\ref{tab:params-ic_tracking} \\"
+        )
     return "\n".join(
         [
             r"\begin{tabularx}{\linewidth}{>{\raggedright\arraybackslash}Xlr}",
@@ -1552,6 +1562,13 @@ def write_generated(root: str | Path = ".") -> list[Path]:
     p.write_text(shared_params_table(shared) + "\n")
     files.append(p)
     for sec, prm in own.items():
+        # the comparison's references as the tracking IC's: one row pointing there
+        same = (
+            [k for k in TRACKING_REFS if k in prm and prm[k] == own["ic_tracking"].get(k)]
+            if sec == "comparison" and "ic_tracking" in own
+            else []
+        )
+        prm = {k: v for k, v in prm.items() if k not in same}
         # the comparison's MPC1-against-MPC2 pairs in a table of their own (one page each)
         parts = {sec: prm}
         if sec == "comparison" and "pairs" in prm:
@@ -1561,7 +1578,7 @@ def write_generated(root: str | Path = ".") -> list[Path]:
             }
         for name, sub in parts.items():
             p = gen / f"{name}_params.tex"
-            p.write_text(params_table(sec, sub) + "\n")
+            p.write_text(params_table(sec, sub, same if name == sec else ()) + "\n")
             files.append(p)
     macros.append(rf"\newcommand{{\MarginNote}}{{{MARGIN_NOTE}}}")
     macros.append(rf"\newcommand{{\ErrorNote}}{{{ERROR_NOTE}}}")

@@ -88,7 +88,8 @@ def run_sweep(
     chunk
         Starts per Dask task.
     progress
-        Print progress to stderr (every 2 s, and the dashboard's address).
+        Print progress to stderr: the dashboard's address, then every 2 s the closed loops
+        done, their rate and the time left at that rate (and a line per worker lost).
     """
     S = np.asarray(starts, dtype=float)
     if S.ndim != 2 or S.shape[0] == 0 or not np.all(np.isfinite(S)):
@@ -142,7 +143,7 @@ def run_sweep(
         futures = client.map(_run_chunk, [task_f] * len(pieces), pieces, pure=False)
         index = {f.key: i for i, f in enumerate(futures)}
         out: list[Sequence[dict[str, Any]] | None] = [None] * len(pieces)
-        t_last = time.monotonic()
+        t_start = t_last = time.monotonic()
         for fut in as_completed(futures):
             i = index[fut.key]
             out[i] = fut.result()
@@ -150,8 +151,13 @@ def run_sweep(
             if progress:
                 workers = _report_lost_workers(client, workers, label)
             if progress and (time.monotonic() - t_last > 2.0 or done == n_all):
-                print(f"{label}: {done}/{n_all} closed loops", file=sys.stderr, flush=True)
                 t_last = time.monotonic()
+                print(
+                    f"{label}: {done}/{n_all} closed loops, "
+                    + _rate_eta(done, n_all, t_last - t_start),
+                    file=sys.stderr,
+                    flush=True,
+                )
         return [r for piece in out if piece is not None for r in piece]
     except lost as e:
         gone = True
@@ -177,6 +183,25 @@ def run_sweep(
                 log.setLevel(level)
         if cluster is not None:
             cluster.close()
+
+
+def _duration(seconds: float) -> str:
+    """``12 s``, ``3 min 05 s``, ``2 h 07 min``."""
+    s = round(seconds)
+    if s < 60:
+        return f"{s} s"
+    if s < 3600:
+        return f"{s // 60} min {s % 60:02d} s"
+    return f"{s // 3600} h {(s % 3600) // 60:02d} min"
+
+
+def _rate_eta(done: int, total: int, elapsed: float) -> str:
+    """The progress line's tail: loops per second so far and the time left at that rate
+    (or the time taken, at the end)."""
+    rate = done / elapsed if elapsed > 0 else float("inf")
+    if done >= total:
+        return f"{rate:.3g}/s, done in {_duration(elapsed)}"
+    return f"{rate:.3g}/s, about {_duration((total - done) / rate)} left"
 
 
 def _lost_exceptions() -> tuple[type[BaseException], ...]:
