@@ -527,3 +527,47 @@ def test_check_domain_must_be_a_bool(circle_design):
             model=m,
             check_domain="no",
         )
+
+
+# ---------------------------------------------------------------------- TrackingMPC's window
+def _tracking_mpc(design, prediction: str = "frozen", **kw):
+    from icmpc.control import TrackingMPC
+
+    m, d = design
+    return TrackingMPC(m, [1.0, 1.0, 0.5], [0.1, 0.1], 5, d.Omega, prediction=prediction, **kw)
+
+
+@pytest.mark.parametrize("prediction", ["frozen", "time-varying"])
+def test_tracking_mpc_refuses_a_window_outside_its_design(line_design, prediction):
+    """A line design's MPC called with the circle's window (turn rate 0.25 rad/s, outside the
+    design's [0, 0]): one DimensionError line, from control and from is_feasible; with
+    check_domain=False it solves (and the window's QP is the same as without the check)."""
+    mpc = _tracking_mpc(line_design, prediction)
+    win = Circle(radius=4.0, speed=1.0).sample(0.1 * np.arange(7))
+    e = np.array([0.05, -0.05, 0.02])
+    for call in (lambda: mpc.control(e, win), lambda: mpc.is_feasible(e, win)):
+        with pytest.raises(DimensionError) as err:
+            call()
+        text = str(err.value)
+        assert "\n" not in text, text
+        assert text.startswith("TrackingMPC: the reference window is outside the design's "), text
+        assert "its turn rate omega_r reaches 0.25 rad/s, outside the design's [0, 0] rad/s" in text
+        assert text.endswith("pass check_domain=False to run without the design's guarantee")
+    free = _tracking_mpc(line_design, prediction, check_domain=False)
+    r = free.control(e, win)
+    assert r.status in ("optimal", "feasible") and np.all(np.isfinite(r.u))
+    # the design's own reference: accepted, the same input as without the check
+    own = StraightLine(speed=1.0).sample(0.1 * np.arange(7))
+    np.testing.assert_array_equal(mpc.control(e, own).u, free.control(e, own).u)
+
+
+def test_tracking_mpc_takes_the_held_reference_of_freeze(circle_design):
+    """simulate_tracking's on_infeasible='freeze' holds the reference (zero speed and turn
+    rate, outside every design): the MPC takes that window (the run's ``frozen`` flags say
+    where the guarantee was given up)."""
+    from icmpc.simulate import _frozen
+
+    mpc = _tracking_mpc(circle_design)
+    held = _frozen(Circle(radius=2.0, speed=0.5).sample(0.1 * np.arange(7)), 7)
+    r = mpc.control(np.array([0.05, -0.05, 0.02]), held)
+    assert r.status in ("optimal", "feasible")

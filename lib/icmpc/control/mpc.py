@@ -29,7 +29,7 @@ from .._check import (
 )
 from .._lp import solve_lp
 from ..errors import DimensionError, InfeasibleError, SolverError
-from ..models import TrackingModel
+from ..models import ReferenceRange, TrackingModel
 from ..polytope import Polytope
 from ..references import RefSamples
 from ._condense import TrackingCondenser
@@ -874,8 +874,15 @@ class TrackingMPC(_ConstrainedMPC):
     closed loops of a sweep on one reference), keeps up to :data:`QP_CACHE_SHARED` of them
     for all, so each is condensed once per process rather than once per start. Its entries
     are keyed by the model (its corners, X, U and dt), the weights, the horizon, the terminal
-    set and cost, and the window, so controllers of other designs may share it; they are read only (the same state gives the same input
-    with or without it)."""
+    set and cost, and the window, so controllers of other designs may share it; they are
+    read only (the same state gives the same input with or without it).
+
+    The design's domain (issue 19): each new window's speeds and turn rates are checked
+    against the model's reference range (:class:`~icmpc.models.ReferenceRange`, relative
+    1e-9) before its QP is built; outside it, a DimensionError says which quantity and how
+    to fix it, unless ``check_domain=False`` (the design's guarantee does not hold then).
+    The held reference of ``simulate_tracking(..., on_infeasible="freeze")`` is accepted:
+    that run marks its held steps."""
 
     uses_reference = True
 
@@ -889,8 +896,12 @@ class TrackingMPC(_ConstrainedMPC):
         prediction: Literal["frozen", "time-varying"] = "frozen",
         P: ArrayLike | None = None,
         qp_cache: MutableMapping[bytes, Any] | None = None,
+        check_domain: bool = True,
     ) -> None:
         who = "TrackingMPC"
+        if not isinstance(check_domain, bool):
+            raise DimensionError(f"{who}: check_domain must be True or False, got {check_domain!r}")
+        self.check_domain = check_domain
         if not isinstance(model, TrackingModel):
             raise DimensionError(
                 f"{who}: model must be a TrackingModel, got {type(model).__name__}"
@@ -927,6 +938,8 @@ class TrackingMPC(_ConstrainedMPC):
         key = self._tag + np.concatenate([v_r, omega_r]).tobytes()
         qp = self._cache.get(key)
         if qp is None:
+            if self.check_domain:  # once per window: a cached one was checked
+                self._check_window(v_r, omega_r)
             As, Bs = self.model.member(omega_r, v_r)
             qp = self._condensed(As, Bs, self.P)
             # a time-varying reference: keep the newest only (a shared cache holds one
@@ -937,6 +950,26 @@ class TrackingMPC(_ConstrainedMPC):
                     self._cache.pop(next(iter(self._cache)), None)
             self._cache[key] = qp
         return qp
+
+    def _check_window(self, v_r: Array, omega_r: Array) -> None:
+        """A DimensionError when the window's speeds or turn rates leave the design's
+        reference range (relative 1e-9), except the held reference of
+        ``simulate_tracking(..., on_infeasible="freeze")`` (zero turn rate, speed at most
+        1e-9), which that run marks as given up (``Trajectory.frozen``)."""
+        if float(np.max(v_r)) <= 1e-9 and not np.any(omega_r):
+            return
+        actual = ReferenceRange(
+            float(np.min(v_r)), float(np.max(v_r)), float(np.min(omega_r)), float(np.max(omega_r))
+        )
+        problems = self.model.reference.outside(actual)
+        if problems:
+            raise DimensionError(
+                "TrackingMPC: the reference window is outside the design's domain: "
+                + "; ".join(problems)
+                + "; build the model for this reference with tracking_model(reference_range("
+                "reference), ...), or pass check_domain=False to run without the design's "
+                "guarantee"
+            )
 
     def _window(self, window: RefSamples) -> tuple[Array, Array]:
         if not isinstance(window, RefSamples):
