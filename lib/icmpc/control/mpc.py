@@ -930,6 +930,7 @@ class TrackingMPC(_ConstrainedMPC):
         h.update(str(self.N).encode())
         self._tag = h.digest()
         self._cache: MutableMapping[bytes, Any] = {} if qp_cache is None else qp_cache
+        self._keys: dict[bytes, bytes] = {}  # a window's raw samples -> its cache key
 
     def _terminal_rows(self) -> tuple[Array, ...]:
         return () if self._terminal is None else tuple(self._terminal)
@@ -989,9 +990,38 @@ class TrackingMPC(_ConstrainedMPC):
             np.array(window.omega[: self.N], dtype=float)
         )
 
+    def _qp_of(self, window: RefSamples) -> _CondensedQP:
+        """The condensed QP of a window. The window's raw samples (the N speeds and turn
+        rates it predicts with, as bytes) are remembered with the cache key of their rounded
+        values (:func:`_snap`), so a window seen before costs two dictionary look-ups
+        instead of the rounding (about 30 us of the step); the QP is the same either way."""
+        if not isinstance(window, RefSamples):
+            raise DimensionError(
+                f"TrackingMPC: window must be RefSamples (Reference.sample at k, ..., k + N), "
+                f"got {type(window).__name__}"
+            )
+        n = 1 if self.prediction == "frozen" else self.N
+        if window.t.shape[0] < n:
+            what = f"{n} reference samples (the horizon)" if n > 1 else "a reference sample"
+            raise DimensionError(
+                f"TrackingMPC ({self.prediction}) needs {what}, got {window.t.shape[0]}"
+            )
+        raw = window.v[:n].tobytes() + window.omega[:n].tobytes()
+        key = self._keys.get(raw)
+        if key is not None:
+            hit: _CondensedQP | None = self._cache.get(key)
+            if hit is not None:
+                return hit
+        v_r, omega_r = self._window(window)
+        qp = self._qp_for(v_r, omega_r)
+        if len(self._keys) >= 4096:
+            self._keys.pop(next(iter(self._keys)))
+        self._keys[raw] = self._tag + np.concatenate([v_r, omega_r]).tobytes()
+        return qp
+
     def is_feasible(self, e: ArrayLike, window: RefSamples, tol: float = 1e-9) -> bool:
         """Whether some admissible input sequence meets every constraint from e."""
-        qp = self._qp_for(*self._window(window))
+        qp = self._qp_of(window)
         return self._feasible(qp, check_state(e, 3, "TrackingMPC"), tol)
 
     def control(self, e: ArrayLike, window: RefSamples) -> MPCResult:
@@ -999,4 +1029,4 @@ class TrackingMPC(_ConstrainedMPC):
         added back by :meth:`~icmpc.models.TrackingModel.plant_inputs`."""
         t0 = time.perf_counter()
         x = check_state(e, 3, "TrackingMPC")
-        return self._solve(self._qp_for(*self._window(window)), x, t0)
+        return self._solve(self._qp_of(window), x, t0)
