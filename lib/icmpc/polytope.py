@@ -1372,10 +1372,10 @@ class Polytope:
 
         with a margin :math:`\mu` of 10 ``tol`` times the set's scale for the LPs'
         tolerances. The directions: plus and minus each axis and the diagonals, then the
-        facet normals of the inner hull, round after round (a facet whose LP does not move it is
-        a facet of the projection). When every facet is settled
-        within the budget, ``exact`` is true and the inner polytope is the projection.
-        The LPs are warm-started (:class:`~icmpc._lp.SupportLP`).
+        facet normals of the inner hull, round after round (a facet whose LP does not move
+        it is a facet of the projection). When every facet is settled within the budget,
+        ``exact`` is true and the inner polytope is the projection. The LPs are
+        warm-started (:class:`~icmpc._lp.SupportLP`).
 
         Returns
         -------

@@ -765,9 +765,8 @@ def volume_summary(
     that violated a constraint and of starts refused at the first step, and (guaranteed
     controllers whose feasible set is a polytope) the exact volume of that set, or for a set
     known only between an inner and an outer polytope (the tube MPC's) the two volumes,
-    ``feasible_set_volume_bounds``; and, start by
-    start, every controller's converged share against the IC's (Newcombe's paired
-    interval, :func:`icmpc.stats.paired_proportion_difference`) and its tracking cost against
+    ``feasible_set_volume_bounds``; and, start by start, every controller's converged share
+    against the IC's (Newcombe's paired interval, :func:`icmpc.stats.paired_proportion_difference`) and its tracking cost against
     the IC's on the starts from which both converge (:func:`icmpc.stats.
     paired_mean_difference` of the cost ratio's logarithm)."""
     from .stats import paired_mean_difference, paired_proportion_difference, volume_estimate
