@@ -238,22 +238,27 @@ def _dask_processes(tmp_path):
          "--scheduler-file", str(sfile)],
         env=env, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL, start_new_session=True,
     )  # fmt: skip
-    workers = subprocess.Popen(
-        [dask, "worker", "--scheduler-file", str(sfile), "--nworkers", "2", "--nthreads", "1",
-         "--no-dashboard", "--host", "127.0.0.1", "--death-timeout", "5"],
-        env=env, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL, start_new_session=True,
-    )  # fmt: skip
+    workers: subprocess.Popen[bytes] | None = None
     try:
-        for _ in range(200):
+        # the workers only once the scheduler is up (on a loaded machine its start takes
+        # seconds, and a worker that cannot reach it within its death timeout exits)
+        for _ in range(600):
             if sfile.is_file():
                 break
             time.sleep(0.1)
-        with Client(scheduler_file=str(sfile), timeout=20) as c:
-            c.wait_for_workers(2, timeout=60)
+        workers = subprocess.Popen(
+            [dask, "worker", "--scheduler-file", str(sfile), "--nworkers", "2", "--nthreads",
+             "1", "--no-dashboard", "--host", "127.0.0.1", "--death-timeout", "30"],
+            env=env, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL, start_new_session=True,
+        )  # fmt: skip
+        with Client(scheduler_file=str(sfile), timeout=30) as c:
+            c.wait_for_workers(2, timeout=120)
             address = c.scheduler.address
         yield address, sched
     finally:
         for p in (sched, workers):
+            if p is None:
+                continue
             with contextlib.suppress(ProcessLookupError):
                 os.killpg(p.pid, signal.SIGKILL)  # the process group each was started in
             p.wait(10)
