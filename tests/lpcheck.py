@@ -25,6 +25,21 @@ def lp_max(c: Array, F: Array, g: Array) -> float:
     return float(-res.fun)
 
 
+def min_slack(F: Array, g: Array) -> float:
+    """min t over {F x <= g + t}: at most 0 where {F x <= g} is not empty (scipy's linprog).
+
+    Always feasible, so a set of a single point (a degenerate intersection, where HiGHS'
+    presolve may call the plain feasibility LP infeasible) is decided by the value of t, not by
+    a status."""
+    n = F.shape[1]
+    A = np.hstack([F, -np.ones((F.shape[0], 1))])
+    c = np.zeros(n + 1)
+    c[-1] = 1.0
+    res = linprog(c, A_ub=A, b_ub=g, bounds=(None, None), method="highs")
+    assert res.status == 0, res.message
+    return float(res.fun)
+
+
 def brute_vertices(F: Array, g: Array, tol: float = 1e-7) -> Array:
     """Vertices of a bounded {F x <= g} by solving every n-subset of rows as equalities."""
     m, n = F.shape

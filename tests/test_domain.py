@@ -571,3 +571,23 @@ def test_tracking_mpc_takes_the_held_reference_of_freeze(circle_design):
     held = _frozen(Circle(radius=2.0, speed=0.5).sample(0.1 * np.arange(7)), 7)
     r = mpc.control(np.array([0.05, -0.05, 0.02]), held)
     assert r.status in ("optimal", "feasible")
+
+
+def test_a_frozen_reference_of_your_own_is_sampled_once_per_run_length():
+    """The domain check of a reference of your own samples its range densely (about 0.1 s,
+    more than a closed loop): a frozen dataclass reference is sampled once per (reference,
+    run length, design) and the kept range is the one a fresh sampling gives."""
+    from icmpc.models import reference_range
+    from icmpc.references import VaryingSpeedCircle
+    from icmpc.simulate import _kept_range, _range_over, _sampled_range_over
+
+    ref = VaryingSpeedCircle(radius=2.0, speed=0.5, speed_amplitude=0.1, speed_period=20.0)
+    design = reference_range(ref)
+    _kept_range.cache_clear()
+    first = _range_over(ref, 17.0, design)
+    again = _range_over(VaryingSpeedCircle(2.0, 0.5, 0.1, 20.0), 17.0, design)  # equal value
+    info = _kept_range.cache_info()
+    assert (info.misses, info.hits) == (1, 1)
+    assert first == again == _sampled_range_over(ref, 17.0, design)
+    _range_over(ref, 3.0, design)  # another run length: sampled anew
+    assert _kept_range.cache_info().misses == 2

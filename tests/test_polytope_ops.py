@@ -13,7 +13,7 @@ from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
 from icmpc import DimensionError, EmptySetError, IcmpcError, Polytope, UnboundedSetError
-from tests.lpcheck import lp_max
+from tests.lpcheck import lp_max, min_slack
 
 SETTINGS = settings(max_examples=40, deadline=None, suppress_health_check=[HealthCheck.too_slow])
 
@@ -256,12 +256,15 @@ def _irredundant_rows(F: np.ndarray, g: np.ndarray, tol: float) -> bool:
     return bool(np.all(d > 1e-9))
 
 
-def _sum_contains(w: np.ndarray, P: Polytope, Q: Polytope) -> bool:
-    """w = p + q with p in P and q in Q: feasibility of F_P p <= g_P, F_Q (w - p) <= g_Q
-    (scipy's linprog)."""
+def _sum_contains(w: np.ndarray, P: Polytope, Q: Polytope, tol: float = 1e-9) -> bool:
+    """w = p + q with p in P and q in Q, within ``tol``: the least slack t of
+    F_P p <= g_P + t, F_Q (w - p) <= g_Q + t (scipy's linprog) is at most ``tol``. A vertex of
+    the sum is often the only such p (the two sets touch in one point), where a plain
+    feasibility LP with a 1e-9 pad was called infeasible by HiGHS' presolve (a hypothesis
+    example: w = (0, 1.5, 0), its nearest p + q 7e-16 away)."""
     A = np.vstack([P.F, -Q.F])
     b = np.concatenate([P.g, Q.g - Q.F @ w])
-    return lp_max(np.zeros(P.dim), A, b + 1e-9) == 0.0
+    return min_slack(A, b) <= tol
 
 
 @settings(max_examples=15, deadline=None, suppress_health_check=[HealthCheck.too_slow])
@@ -278,7 +281,7 @@ def test_minkowski_sum_support_additivity_and_vertices(data, dim):
         ref = lp_max(d, P.F, P.g) + lp_max(d, Q.F, Q.g)
         assert S.support(d) == pytest.approx(ref, abs=1e-9 * scale * np.linalg.norm(d))
     for w in S.vertices:
-        assert _sum_contains(w, P, Q)
+        assert _sum_contains(w, P, Q, 1e-9 * scale)
     if S.is_full_dimensional:
         Fm, gm = np.asarray(S.F), np.asarray(S.g)
         assert _irredundant_rows(Fm, gm, 1e-9 * scale)

@@ -132,3 +132,34 @@ def test_error_paths():
     half = Polytope(np.array([[1.0, 0.0, 0.0]]), np.array([1.0]))
     with pytest.raises(UnboundedSetError):
         half.project_bounds([0, 1], max_lps=10)
+
+
+@settings(max_examples=15, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@given(
+    seed=st.integers(0, 10_000),
+    n=st.integers(2, 5),
+    m=st.integers(8, 30),
+    scale=st.sampled_from([1e-3, 1.0, 1e3]),
+)
+def test_cold_support_lps_are_solve_lps_whatever_the_order(seed, n, m, scale):
+    """SupportLP(warm=False), as inner_controllable_sets uses it: each direction's point is
+    the one solve_lp returns on the same LP, bit for bit, and the order of the directions
+    does not matter (each is solved from scratch); its value agrees with scipy's linprog
+    (an independent solver) to a tolerance relative to the scale."""
+    from icmpc._lp import SupportLP, solve_lp
+
+    P = random_polytope(seed, n, m, scale)
+    keep = list(range(n - 1)) if n > 2 else [0, 1]
+    dirs = np.random.default_rng(seed).normal(size=(12, len(keep)))
+    a = SupportLP(P.F, P.g, keep, warm=False)
+    b = SupportLP(P.F, P.g, keep, warm=False)
+    forward = [a(d) for d in dirs]
+    backward = [b(d) for d in dirs[::-1]][::-1]
+    for d, (x, h), (xb, hb) in zip(dirs, forward, backward, strict=True):
+        c = np.zeros(n)
+        c[keep] = d
+        ref = solve_lp(-c, P.F, P.g)
+        assert ref.x is not None
+        assert np.array_equal(x, ref.x[keep]) and np.array_equal(x, xb) and h == hb
+        scipy = linprog(-c, A_ub=P.F, b_ub=P.g, bounds=(None, None), method="highs")
+        assert abs(h - (-scipy.fun)) <= 1e-7 * scale * (1 + np.abs(d).sum())

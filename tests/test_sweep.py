@@ -224,6 +224,37 @@ def test_a_lost_worker_is_retried_and_said(capsys):
     ), err
 
 
+def test_a_sweep_in_the_background_stops_when_its_caller_says_so():
+    """run_sweep in a thread (as the comparison runs it, beside its own work) with a stop
+    event: set mid-sweep, the sweep ends within a chunk or two with one SolverError that
+    says how far it got, and the thread is free again (no wait for the remaining starts)."""
+    task = SlowSquare(0.1)
+    starts = np.arange(800.0).reshape(400, 2)  # 40 s of work on one worker
+    stop = threading.Event()
+    box: dict[str, object] = {}
+
+    def go():
+        try:
+            box["result"] = run_sweep(task, starts, n_workers=1, chunk=4, stop=stop)
+        except Exception as e:  # handed to the test
+            box["error"] = e
+
+    th = threading.Thread(target=go, daemon=True)
+    th.start()
+    time.sleep(8.0)  # the local cluster is up and the first chunks are done
+    t0 = time.monotonic()
+    stop.set()
+    th.join(60)
+    assert not th.is_alive() and "result" not in box
+    err = box["error"]
+    assert isinstance(err, SolverError), err
+    m = re.fullmatch(r"run_sweep: stopped by its caller \((\d+) of 400 closed loops done; "
+                     r"nothing was written\)", str(err))  # fmt: skip
+    assert m is not None, err
+    assert 0 < int(m.group(1)) < 400
+    assert time.monotonic() - t0 < 15.0  # not the 30 s or more of starts left
+
+
 @contextlib.contextmanager
 def _dask_processes(tmp_path):
     """A `dask scheduler` and `dask worker` (2 processes) on 127.0.0.1, started as processes

@@ -139,3 +139,31 @@ def test_bad_model_arguments(kw, match):
     rr = reference_range(StraightLine(speed=1.0))
     with pytest.raises(DimensionError, match=match):
         tracking_model(rr, **kw)
+
+
+@settings(max_examples=300, deadline=None)
+@given(
+    pose=st.lists(st.floats(-50, 50), min_size=3, max_size=3),
+    ref=st.lists(st.floats(-50, 50), min_size=3, max_size=3),
+    v=st.floats(0, 3),
+    w=st.one_of(st.just(0.0), st.floats(-3, 3), st.floats(-1e-12, 1e-12)),
+)
+def test_one_pose_paths_equal_the_array_formulas_bit_for_bit(pose, ref, v, w):
+    """The scalar fast paths of a closed loop's step: unicycle_step equals the array
+    formula with np.sinc, and robot_frame_error of one pose equals its batched path (rows),
+    bit for bit (so results files do not move), including omega = 0 and tiny omega."""
+    p, r = np.array(pose), np.array(ref)
+    h = 0.5 * w * 0.1
+    s = v * 0.1 * np.sinc(h / np.pi)
+    arrays = np.array([p[0] + s * np.cos(p[2] + h), p[1] + s * np.sin(p[2] + h), p[2] + w * 0.1])
+    assert np.array_equal(unicycle_step(p, [v, w], 0.1), arrays)
+    assert np.array_equal(robot_frame_error(p, r), robot_frame_error(p[None], r[None])[0])
+
+
+def test_one_pose_paths_check_their_inputs():
+    with pytest.raises(DimensionError, match="expects a pose"):
+        unicycle_step([0.0, 0.0], [1.0, 0.0], 0.1)
+    with pytest.raises(DimensionError, match="sampling time"):
+        unicycle_step([0.0, 0.0, 0.0], [1.0, 0.0], float("nan"))
+    with np.errstate(invalid="ignore"):  # not finite: the array path, NaN out, no exception
+        assert np.isnan(robot_frame_error([0.0, 0.0, np.inf], [1.0, 1.0, 1.0])).all()

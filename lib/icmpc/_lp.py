@@ -172,14 +172,24 @@ class SupportLP:
         not empty).
     keep
         The coordinates the directions act on.
+    warm
+        Start each direction from the last optimal basis (default). False: every direction
+        solved as :func:`solve_lp` solves it (the model passed anew to its HiGHS instance,
+        from scratch), so each answer is :func:`solve_lp`'s, bit for bit, whatever the
+        directions before it; only the matrix is converted once, not per direction.
     """
 
     def __init__(
-        self, A: NDArray[np.float64], b: NDArray[np.float64], keep: list[int] | NDArray[np.int64]
+        self,
+        A: NDArray[np.float64],
+        b: NDArray[np.float64],
+        keep: list[int] | NDArray[np.int64],
+        warm: bool = True,
     ) -> None:
         A = np.asarray(A, dtype=float)
         b = np.asarray(b, dtype=float)
         self.keep = np.asarray(keep, dtype=np.int32)
+        self.warm = bool(warm)
         self.calls = 0
         nv = A.shape[1]
         lp = highspy.HighsLp()
@@ -191,17 +201,26 @@ class SupportLP:
         lp.row_lower_ = np.full(A.shape[0], -_INF)
         lp.row_upper_ = b
         _colwise(lp, A)
-        self._h = _new_highs()
-        self._h.passModel(lp)
+        self._lp = lp
+        self._h = _new_highs() if self.warm else _solver()
+        if self.warm:
+            self._h.passModel(lp)
 
     def __call__(self, d: NDArray[np.float64]) -> tuple[NDArray[np.float64], float]:
         """The maximiser's ``keep`` coordinates and the support value in direction d."""
         h = self._h
         d = np.asarray(d, dtype=float)
-        h.changeColsCost(len(self.keep), self.keep, -d)
         self.calls += 1
-        for cold in (False, True):
-            if cold:
+        if self.warm:
+            h.changeColsCost(len(self.keep), self.keep, -d)
+        else:  # solve_lp's steps: the cost -(d on keep, 0 elsewhere), a fresh model
+            cost = np.zeros(self._lp.num_col_)
+            cost[self.keep] = d
+            self._lp.col_cost_ = -cost
+            h.clearModel()
+            h.passModel(self._lp)
+        for cold in (False, True) if self.warm else (True,):
+            if cold and self.warm:
                 h.clearSolver()
             h.run()
             if h.getModelStatus() == highspy.HighsModelStatus.kOptimal:

@@ -26,6 +26,7 @@ benchmarks are stated.
 from __future__ import annotations
 
 import functools
+import math
 from dataclasses import dataclass
 
 import numpy as np
@@ -110,6 +111,9 @@ def seed_constraints(x_max: float = 5.0, u_max: float = 1.0) -> tuple[Polytope, 
 
 
 # ---------------------------------------------------------------------- the unicycle
+_TWO_PI = 2.0 * math.pi
+
+
 def wrap_angle(a: ArrayLike) -> Array:
     """Angles wrapped to (-pi, pi]."""
     a_ = np.asarray(a, dtype=float)
@@ -154,13 +158,24 @@ def unicycle_step(state: ArrayLike, u: ArrayLike, dt: float) -> Array:
         \theta^+ = \theta + \omega\Delta t,
 
     :math:`\mathrm{sinc}(h) = \sin h / h`: the arc of a circle, and a straight segment in the
-    limit :math:`\omega \to 0` (no division by zero: ``np.sinc`` is analytic there)."""
-    _check_dt(dt)
-    x = np.asarray(state, dtype=float)
-    v, w = np.asarray(u, dtype=float)
+    limit :math:`\omega \to 0` (no division by zero: ``np.sinc`` is analytic there).
+
+    Computed in scalar floats, the same operations as ``np.sinc`` (its argument replaced by
+    1e-20 at 0): a closed loop calls this once per step, where array overhead would cost more
+    than the arithmetic."""
+    if not (math.isfinite(dt) and dt > 0):
+        _check_dt(dt)
+    x_, u_ = np.asarray(state, dtype=float), np.asarray(u, dtype=float)
+    if x_.shape != (3,) or u_.shape != (2,):
+        raise DimensionError(
+            f"unicycle_step expects a pose (x, y, theta) and an input (v, omega), got shapes "
+            f"{x_.shape} and {u_.shape}"
+        )
+    (x0, y0, th), (v, w) = x_.tolist(), u_.tolist()
     h = 0.5 * w * dt
-    s = v * dt * np.sinc(h / np.pi)
-    return np.array([x[0] + s * np.cos(x[2] + h), x[1] + s * np.sin(x[2] + h), x[2] + w * dt])
+    z = math.pi * (h / math.pi if h != 0.0 else 1.0e-20)
+    s = v * dt * (math.sin(z) / z)
+    return np.array([x0 + s * math.cos(th + h), y0 + s * math.sin(th + h), th + w * dt])
 
 
 def line_error(state: ArrayLike, point: ArrayLike, heading: float) -> Array:
@@ -282,6 +297,14 @@ def robot_frame_error(pose: ArrayLike, ref_pose: ArrayLike) -> Array:
     pose (shape (3,)) or on K poses (shape (K, 3))."""
     p = np.asarray(pose, dtype=float)
     r = np.asarray(ref_pose, dtype=float)
+    if p.shape == (3,) and r.shape == (3,):  # one pose (a closed loop's step): scalar floats
+        (x, y, th), (xr, yr, thr) = p.tolist(), r.tolist()
+        if math.isfinite(x + y + th + xr + yr + thr):  # the same operations as below
+            dx, dy = xr - x, yr - y
+            c, s = math.cos(th), math.sin(th)
+            return np.array(
+                [c * dx + s * dy, -s * dx + c * dy, math.pi - (math.pi - (thr - th)) % _TWO_PI]
+            )
     if p.shape[-1:] != (3,) or r.shape[-1:] != (3,):
         raise DimensionError(
             f"robot_frame_error expects poses (x, y, theta), got shapes {p.shape} and {r.shape}"

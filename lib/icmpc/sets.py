@@ -30,7 +30,7 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from ._check import as_float_array, nonneg_int, positive_float, positive_int, show
-from ._lp import solve_lp
+from ._lp import SupportLP, solve_lp
 from .errors import (
     ConvergenceError,
     DimensionError,
@@ -977,14 +977,19 @@ def inner_controllable_sets(
         # feasibility tolerance (1e-7 absolute on these unit-scale rows): the support points
         # then satisfy the exact rows, and the hull is inside the exact one-step set
         g_in = g - INNER_MARGIN * (1.0 + np.abs(g))
+        # one LP per direction, each solved from scratch as solve_lp solves it (the same
+        # points, bit for bit, whatever the order), the matrix converted once per step
+        support = SupportLP(F, g_in, np.arange(n), warm=False)
         pts = [sets[-1].vertices]
         for d in dirs:
-            res = solve_lp(-np.concatenate([d, np.zeros(m)]), F, g_in)
-            if res.status != "optimal" or res.x is None:
+            try:
+                x, _ = support(d)
+            except SolverError as e:
                 raise InfeasibleError(
-                    f"the one-step set of C_{k - 1} is empty or unbounded ({res.status}): "
-                    "the target cannot be reached robustly"
-                )
-            pts.append(res.x[None, :n])
+                    f"the one-step set of C_{k - 1} is empty or unbounded (no optimal support "
+                    f"point in direction {np.array2string(d, precision=4)}): the target cannot "
+                    "be reached robustly"
+                ) from e
+            pts.append(x[None, :])
         sets.append(Polytope.from_vertices(np.vstack(pts)).minimal())
     return sets

@@ -177,6 +177,11 @@ def simulate_linear(
     )
 
 
+def _pose0(ref: RefSamples) -> Array:
+    """The first pose of a window (its ``pose[0]`` without stacking the whole window)."""
+    return np.array((ref.x[0], ref.y[0], ref.theta[0]))
+
+
 def _pose_error(p: Array, ref: RefSamples, i: int) -> Array:
     """World-frame error (2.3) with the heading difference wrapped."""
     return np.array([p[0] - ref.x[i], p[1] - ref.y[i], float(wrap_angle(p[2] - ref.theta[i]))])
@@ -222,6 +227,19 @@ def _built_in_range(reference: Reference) -> ReferenceRange:
     return reference_range(reference)
 
 
+def _immutable(reference: Reference) -> bool:
+    """Whether the reference is a frozen dataclass (its range can be kept: it cannot change)."""
+    params = getattr(type(reference), "__dataclass_params__", None)
+    return bool(params is not None and params.frozen)
+
+
+@functools.lru_cache(maxsize=64)
+def _kept_range(reference: Reference, t_end: float, design: ReferenceRange) -> ReferenceRange:
+    """:func:`_range_over` of a frozen reference of your own, once per (reference, t_end,
+    design): its dense sampling costs about 0.1 s, more than a closed loop of 150 steps."""
+    return _sampled_range_over(reference, t_end, design)
+
+
 def _range_over(reference: Reference, t_end: float, design: ReferenceRange) -> ReferenceRange:
     """The reference's range over [0, t_end] (:func:`~icmpc.models.reference_range`).
 
@@ -230,12 +248,25 @@ def _range_over(reference: Reference, t_end: float, design: ReferenceRange) -> R
     omega_r) repeat). Where that range is outside ``design``, perhaps only by its sampling
     pad (a design's range sampled with a finer spacing can be tighter), it is sampled again
     10 times finer (ten pieces of the interval) before it is taken: both are sound, the
-    finer one has a tenth of the pad."""
+    finer one has a tenth of the pad. A frozen dataclass reference of your own is sampled
+    once per (reference, t_end, design) and kept (:func:`_kept_range`)."""
     if type(reference) in _BUILT_IN:
         try:
             return _built_in_range(reference)
         except TypeError:  # a field that cannot be hashed (e.g. an array): not cached
             pass
+    elif _immutable(reference):
+        try:
+            return _kept_range(reference, t_end, design)
+        except TypeError:
+            pass
+    return _sampled_range_over(reference, t_end, design)
+
+
+def _sampled_range_over(
+    reference: Reference, t_end: float, design: ReferenceRange
+) -> ReferenceRange:
+    """:func:`_range_over` of a reference of your own, sampled (not kept)."""
     period = reference.cycle_time()
     if period is not None:
         t_end = min(
@@ -426,7 +457,7 @@ def simulate_tracking(
             e = _pose_error(p, window, 0)
             return ctrl.control(p, window, step=k), e
         if tracking:
-            e = robot_frame_error(p, window.pose[0])
+            e = robot_frame_error(p, _pose0(window))
             return (ctrl.control(e, window) if wants_window else ctrl.control(e)), e
         assert isinstance(reference, StraightLine)
         e = line_error(p, (window.x[0], window.y[0]), reference.heading)
@@ -479,7 +510,7 @@ def simulate_tracking(
             u_plant = model.plant_inputs(e, float(win.v[0]), float(win.omega[0]), u)
         else:
             u_plant = np.array([v_robot, float(u[0])])
-        refs.append(win.pose[0])
+        refs.append(_pose0(win))
         errs.append(e)
         us.append(u_plant)
         res.append(r)

@@ -24,6 +24,7 @@ import logging
 import os
 import socket
 import sys
+import threading
 import time
 from collections.abc import Callable, Sequence
 from typing import Any
@@ -70,6 +71,7 @@ def run_sweep(
     chunk: int = 32,
     progress: bool = True,
     label: str = "sweep",
+    stop: threading.Event | None = None,
 ) -> list[dict[str, Any]]:
     """Run ``task`` on every row of ``starts`` on a Dask cluster; results in start order.
 
@@ -90,6 +92,10 @@ def run_sweep(
     progress
         Print progress to stderr: the dashboard's address, then every 2 s the closed loops
         done, their rate and the time left at that rate (and a line per worker lost).
+    stop
+        An event another thread may set (a sweep run in the background while its caller
+        works): the sweep's tasks are cancelled within about one chunk and a SolverError
+        says so.
     """
     S = np.asarray(starts, dtype=float)
     if S.ndim != 2 or S.shape[0] == 0 or not np.all(np.isfinite(S)):
@@ -145,6 +151,12 @@ def run_sweep(
         out: list[Sequence[dict[str, Any]] | None] = [None] * len(pieces)
         t_start = t_last = time.monotonic()
         for fut in as_completed(futures):
+            if stop is not None and stop.is_set():
+                client.cancel(futures)
+                raise SolverError(
+                    f"run_sweep: stopped by its caller ({done} of {n_all} closed loops done; "
+                    "nothing was written)"
+                )
             i = index[fut.key]
             out[i] = fut.result()
             done += len(pieces[i])
