@@ -166,10 +166,10 @@ def test_safety_verdict_names_the_nominal_violations():
 
 def test_abstract_states_the_question_and_the_verdicts():
     s = report.guarantee_summary(_study(40))
-    assert s.startswith("Is interpolation control safer")
-    assert "larger" in s and "400" in s
+    assert s.startswith(r"\textbf{Is interpolation control safer")
+    assert "percentage points more of the box $X$ than IC" in s and "$400$ uniform" in s
     s2 = report.guarantee_summary(_study(-40))
-    assert "smaller" in s2
+    assert "percentage points less of the box $X$ than IC" in s2
 
 
 def test_slice_ignores_rows_of_rounding_noise_along_the_fixed_axis():

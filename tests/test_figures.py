@@ -115,6 +115,11 @@ def _make(name: str) -> object:
             ("$v$", r"$\omega$"),
             title="t",
         )
+    if name == "sets_3d":  # the tracking IC's sets in 3-D, three panels as in the report
+        X = Polytope.from_box([-1.0, -1.0, -1.0], [1.0, 1.0, 1.0])
+        C = Polytope.from_vertices(0.8 * np.vstack([np.eye(3), -np.eye(3)]))
+        O = Polytope.from_box([-0.2, -0.3, -0.1], [0.2, 0.3, 0.1])
+        return figures.sets_3d({t: {"X": X, "C_N": C, "Omega": O} for t in ("a", "b", "c")})
     raise KeyError(name)
 
 
@@ -379,8 +384,9 @@ TIMING = {
 
 def test_conclusion_follows_the_numbers():
     m, c = _metrics(2.0, 1.0)
-    text = report.conclusion(m, c, ratio_time=3.0)
-    assert "IC never left its constraints while the MPCs did" in text
+    text = report.conclusion(m, c, ratio_time=3.0, original={"N": 10, "horizon": 20})
+    assert "MPC1's step takes $3$ times as long as the IC's" in text
+    assert "improved IC with $N = 10$ against MPC1 with horizon $20$" in text
     assert "lower for the Minkowski variant" in text
     m, c = _metrics(1.0, 2.0)
     text = report.conclusion(m, c, ratio_time=0.5)
@@ -471,3 +477,30 @@ def test_the_bench_table_shows_the_worst_case_and_the_target_verdict():
     assert r"$\le 3$ met" in fast and r"$1800\times$" in fast
     assert r"$\le 15$ not met" in slow and "$35.2$" in slow
     assert "p99" in tex and "max" in tex
+
+
+def test_sets_3d_draws_each_facet_as_a_convex_polygon_on_its_plane():
+    """The 3-D sets figure (Section 7): the facets of a cube and of an octahedron (known
+    counts: 6 squares, 8 triangles), each polygon's vertices on its facet plane and ordered
+    around it (every turn the same way: a convex polygon, not a bow tie); one collection per
+    set and panel."""
+    from mpl_toolkits.mplot3d.art3d import Poly3DCollection
+
+    from icmpc.figures import _facet_polygons, sets_3d
+
+    cube = Polytope.from_box([-1.0, -2.0, -0.5], [1.0, 2.0, 0.5])
+    octa = Polytope.from_vertices(0.4 * np.vstack([np.eye(3), -np.eye(3)]))
+    for P, count, corners in ((cube, 6, 4), (octa, 8, 3)):
+        polys = _facet_polygons(P)
+        assert len(polys) == count and all(len(q) == corners for q in polys)
+        M = P.minimal()
+        for q in polys:
+            rows = np.abs(q @ M.F.T - M.g).max(axis=0) < 1e-9
+            assert rows.sum() == 1  # all its vertices on one facet plane
+            e = np.roll(q, -1, axis=0) - q
+            turns = np.cross(e, np.roll(e, -1, axis=0))
+            assert np.all(turns @ turns[0] > 0)
+    fig = sets_3d({"a": {"X": cube, "C_N": octa}, "b": {"X": cube}})
+    colls = [c for ax in fig.axes for c in ax.collections if isinstance(c, Poly3DCollection)]
+    assert len(colls) == 3
+    assert [ax.get_title() for ax in fig.axes] == ["a", "b"]

@@ -345,8 +345,11 @@ def test_tables_and_abstract_carry_the_claims():
     tab = report.claims_table(report.claims(study, pairs, timing))
     assert tab.count(r"\\") >= 5 and "IC is cheaper & holds" in tab
     abstract = report.guarantee_summary(study, pairs, timing)
-    assert "The original's claims, judged:" in abstract
-    assert r"\emph{MPC1 is better than MPC2}: holds" in abstract
+    assert abstract.startswith(r"\textbf{Is interpolation control safer")
+    items = abstract.split(r"\item ")[1:]
+    assert len(items) == 6  # the region of attraction and the five claims, one item each
+    assert any(it.startswith(r"\emph{MPC1 is better than MPC2:} holds.") for it in items)
+    assert any(it.startswith(r"\emph{IC is cheaper:} holds.") for it in items)
     full = {
         "sinusoid": {
             "mpc1_vs_mpc2": {

@@ -1,7 +1,7 @@
 """The section notebooks read as their sections (issue 17, items 9-11), checked on the stored
 notebooks without executing them (test_pipeline.py executes them).
 
-Each notebook of sections 01-05 and 07: markdown introduces every step; the steps are the
+Each notebook of sections 01-07: markdown introduces every step; the steps are the
 section's own public functions, called in the order its ``run`` calls them; no code cell holds
 algorithm code (a function, a loop, a comprehension); every code cell calls into ``icmpc`` or
 prints; the parameters cell lists exactly the section's schema keys and passes each to
@@ -28,6 +28,7 @@ NOTEBOOKS = {
     "improved_ic": "03_improved_ic",
     "mpc1": "04_mpc1",
     "mpc2": "05_mpc2",
+    "comparison": "06_comparison",
     "ic_tracking": "07_ic_tracking",
 }
 #: the steps a notebook calls, one per cell, in the order of the section's run
@@ -37,6 +38,15 @@ STEPS = {
     "improved_ic": ["design", "controllers", "simulate", "write"],
     "mpc1": ["reference", "controller", "simulate", "write"],
     "mpc2": ["reference", "controller", "simulate", "write"],
+    "comparison": [
+        "tasks",
+        "start_loops",
+        "feasible_sets",
+        "single_runs",
+        "original",
+        "study",
+        "write",
+    ],
     "ic_tracking": ["design", "simulate", "write"],
 }
 ALGORITHM_NODES = (
@@ -114,8 +124,11 @@ def test_steps_are_the_ones_run_calls(section):
     tree = ast.parse(inspect.getsource(fn).lstrip())
     called = [
         n.func.id
-        for n in ast.walk(tree)
-        if isinstance(n, ast.Call) and isinstance(n.func, ast.Name) and n.func.id in STEPS[section]
+        for n in sorted(
+            (n for n in ast.walk(tree) if isinstance(n, ast.Call)),
+            key=lambda n: (n.lineno, n.col_offset),  # source order (a step may be in a try)
+        )
+        if isinstance(n.func, ast.Name) and n.func.id in STEPS[section]
     ]
     assert called == STEPS[section], f"{section}: run calls {called}"
     for step in STEPS[section]:

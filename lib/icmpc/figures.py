@@ -17,7 +17,9 @@ from typing import Any
 import matplotlib
 
 matplotlib.use("Agg")
+import matplotlib.patches
 import matplotlib.pyplot as plt
+import matplotlib.ticker
 import numpy as np
 from matplotlib.figure import Figure
 
@@ -33,6 +35,7 @@ __all__ = [
     "phase_plane",
     "roa_map",
     "save",
+    "sets_3d",
     "states_and_input",
     "study_runs",
     "tracking_errors",
@@ -537,4 +540,83 @@ def study_runs(
         axs[1 + i].set_xlabel("time [s]")
     if title:
         fig.suptitle(title, fontsize=9)
+    return fig
+
+
+def _facet_polygons(P: Polytope, tol: float = 1e-7) -> list[np.ndarray]:
+    """The facets of a 3-D polytope as polygons: for each row of its minimal form, the
+    vertices on that plane (within ``tol`` times the set's scale), ordered by their angle
+    about the facet's centroid in the plane (a convex polygon)."""
+    M = P.minimal()
+    V = M.vertices
+    scale = max(1.0, float(np.max(np.abs(V))))
+    out = []
+    for f, g in zip(M.F, M.g, strict=True):
+        n = f / np.linalg.norm(f)
+        on = V[np.abs(V @ f - g) <= tol * scale * max(1.0, float(np.linalg.norm(f)))]
+        if len(on) < 3:
+            continue
+        c = on.mean(axis=0)
+        a = np.linalg.svd(np.eye(3) - np.outer(n, n))[0][:, :2]  # a basis of the plane
+        xy = (on - c) @ a
+        out.append(on[np.argsort(np.arctan2(xy[:, 1], xy[:, 0]))])
+    return out
+
+
+def sets_3d(
+    panels: Mapping[str, Mapping[str, Polytope]],
+    labels: tuple[str, str, str] = ("$e_1$ [m]", "$e_2$ [m]", "$e_3$ [rad]"),
+) -> Figure:
+    """Three-dimensional sets, one panel per entry of ``panels`` (its title: its key): the
+    box X as edges, C_N and Omega as translucent polyhedra (each facet a polygon of its
+    vertices, :func:`_facet_polygons`); each panel's axes span its X (ticks at its bounds
+    and 0; the labels say which error is which: e1 along-track, e2 lateral, e3 heading)."""
+    from mpl_toolkits.mplot3d.art3d import Poly3DCollection  # type: ignore[import-untyped]
+
+    styles = {"X": ("0.25", 0.0), "C_N": ("C0", 0.16), "Omega": ("C2", 0.6)}
+    names = {"X": "$X$", "C_N": "$C_N$", "Omega": r"$\Omega$"}
+    # the 3-D axes place themselves: no constrained layout (it squeezes them and clips the
+    # labels), each box drawn a little smaller than its cell so the z labels fit
+    fig = plt.figure(figsize=(FULL_WIDTH, 2.5), layout="none")
+    fig.subplots_adjust(left=0.0, right=0.96, bottom=0.13, top=0.93, wspace=0.08)
+    handles: dict[str, Any] = {}
+    for j, (title, sets) in enumerate(panels.items()):
+        ax = fig.add_subplot(1, len(panels), j + 1, projection="3d")
+        for name, P in sets.items():
+            color, alpha = styles.get(name, ("k", 0.2))
+            faces = _facet_polygons(P)
+            coll = Poly3DCollection(
+                faces,
+                facecolor=color if alpha > 0 else "none",
+                alpha=alpha if alpha > 0 else None,
+                edgecolor=color,
+                linewidths=0.1 if alpha > 0 else 0.9,
+            )
+            ax.add_collection3d(coll)
+            handles.setdefault(
+                name,
+                matplotlib.patches.Patch(
+                    facecolor=color if alpha > 0 else "none",
+                    edgecolor=color,
+                    alpha=max(alpha, 0.5) if alpha > 0 else 1.0,
+                    label=names.get(name, name),
+                ),
+            )
+        box = sets.get("X")
+        if box is not None:
+            lo, hi = box.vertices.min(axis=0), box.vertices.max(axis=0)
+            for k, axis in enumerate((ax.xaxis, ax.yaxis, ax.zaxis)):
+                axis.set_ticks([lo[k], 0.0, hi[k]])
+                axis.set_major_formatter(matplotlib.ticker.FormatStrFormatter("%g"))
+            ax.set_xlim(lo[0], hi[0])
+            ax.set_ylim(lo[1], hi[1])
+            ax.set_zlim(lo[2], hi[2])
+        ax.set_xlabel(labels[0], labelpad=-4)
+        ax.set_ylabel(labels[1], labelpad=-4)
+        ax.set_zlabel(labels[2], labelpad=-4)
+        ax.tick_params(pad=-2)
+        ax.set_title(title, pad=0)
+        ax.view_init(elev=22, azim=-58)
+        ax.set_box_aspect(None, zoom=0.86)
+    fig.legend(handles=list(handles.values()), loc="lower center", ncol=len(handles))
     return fig

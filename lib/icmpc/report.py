@@ -1120,6 +1120,26 @@ def _combine(words: Sequence[str]) -> str:
     return parts[0] + f" of {n}" + "".join(", " + q for q in parts[1:])
 
 
+def _sig2(x: float) -> str:
+    """A positive ratio with two significant digits, never in exponent form (0.0028, 0.31,
+    2.6, 17)."""
+    x = float(x)
+    if not math.isfinite(x) or x <= 0:
+        return fmt(x)
+    digits = max(0, 1 - math.floor(math.log10(x)))
+    return f"{x:.{digits}f}"
+
+
+def _pct_diff(x: float, signed: bool = True) -> str:
+    """A relative difference in percent for the text: one decimal below 10, none above;
+    signed unless ``signed=False``."""
+    x = float(x)
+    text = f"{abs(x):.1f}" if abs(x) < 10 else f"{abs(x):.0f}"
+    if not signed or float(text) == 0.0:
+        return text
+    return ("+" if x > 0 else "-") + text
+
+
 def _rel(ratio: float) -> str:
     """A ratio near 1 as a signed relative difference in percent (two significant digits)."""
     d = 100 * (float(ratio) - 1.0)
@@ -1168,8 +1188,13 @@ def claims(
             rf"MPC1 and MPC2 together violated a constraint, from ${n}$ uniform starts per task "
             "and controller",
             "short": (
-                rf"{nv} loops of the nominal MPCs violated a constraint and {g} of the "
-                "guaranteed controllers (IC and the robust MPCs)"
+                (
+                    "no loop of IC or of the robust MPCs left $X$ or $U$"
+                    if g == 0
+                    else rf"${g}$ loops of the guaranteed controllers left $X$ or $U$"
+                )
+                + rf"; the nominal MPC1 and MPC2 did in ${nv}$ of their "
+                + rf"${n * sum(k in vol[c] for c in refs for k in ('mpc1', 'mpc2'))}$ loops"
             ),
         }
     )
@@ -1199,7 +1224,8 @@ def claims(
                     "times the MPCs')"
                 )
         short = []
-        for a, who in (("eic", "the explicit IC's"), ("ic", "the LP-based IC's")):
+        for a, who in (("eic", "the explicit IC's median step is"), ("ic", "the LP-based IC's")):
+            against = []
             for bs, whom in (
                 (("mpc1",), "the nominal MPC1's"),
                 (("rcmpc", "tube"), "the robust MPCs'"),
@@ -1208,11 +1234,12 @@ def claims(
                 if xs:
                     lo_r = min(x["ratio"] for x, _w in xs)
                     hi_r = max(x["ratio"] for x, _w in xs)
-                    span = f"${fmt(lo_r)}$" + (f" to ${fmt(hi_r)}$" if hi_r > lo_r else "")
-                    short.append(
-                        f"{who} median step is {span} times {whom} "
-                        f"({_combine([w for _x, w in xs])})"
+                    span = f"${_sig2(lo_r)}$" + (
+                        f" to ${_sig2(hi_r)}$" if _sig2(hi_r) != _sig2(lo_r) else ""
                     )
+                    against.append(f"{span} times {whom} ({_combine([w for _x, w in xs])})")
+            if against:
+                short.append(f"{who} " + " and ".join(against))
         out.append(
             {
                 "claim": "IC is cheaper",
@@ -1242,8 +1269,12 @@ def claims(
             "claim": "MPC tracks better",
             "verdict": _combine(words),
             "short": (
-                rf"the robust MPCs' tracking cost is ${min(rels):+.2g}\,\%$"
-                + (rf" to ${max(rels):+.2g}\,\%$" if max(rels) > min(rels) else "")
+                rf"the robust MPCs' tracking cost is ${_pct_diff(min(rels))}\,\%$"
+                + (
+                    rf" to ${_pct_diff(max(rels))}\,\%$"
+                    if _pct_diff(max(rels)) != _pct_diff(min(rels))
+                    else ""
+                )
                 + " against the IC's from the same starts"
                 if rels
                 else "no start from which both converged"
@@ -1281,14 +1312,16 @@ def claims(
                 "short": (
                     f"on the {len(words)} reference{'s' if len(words) > 1 else ''} where the "
                     "two differ, their costs differ "
-                    rf"by at most ${fmt(worst_cost)}\,\%$"
+                    rf"by at most ${_pct_diff(worst_cost, signed=False)}\,\%$"
                     + (
                         ""
                         if big is None
                         else "; the largest difference in the converged share is on the "
                         + PAIR_NAMES[big]
-                        + rf": MPC1 ${fmt(100 * pairs[big]['mpc1_vs_mpc2']['converged']['share_a'])}\,\%$ "
-                        + rf"of the starts, MPC2 ${fmt(100 * pairs[big]['mpc1_vs_mpc2']['converged']['share_b'])}\,\%$"
+                        + ": MPC1 converges from "
+                        + rf"${100 * pairs[big]['mpc1_vs_mpc2']['converged']['share_a']:.1f}\,\%$ "
+                        + "of the starts, MPC2 from "
+                        + rf"${100 * pairs[big]['mpc1_vs_mpc2']['converged']['share_b']:.1f}\,\%$"
                     )
                 ),
                 "evidence": "MPC1's tracking cost against MPC2's from the same starts (the "
@@ -1315,9 +1348,13 @@ def claims(
             "verdict": "holds" if ok_safe and ok_cheap and ok_roa else "does not hold",
             "short": (
                 "by the criterion of Section~\\ref{sec:equalguarantees}: the same guarantee "
-                "kept, the explicit IC cheaper per step than every robust MPC, a region of "
-                rf"attraction at most ${fmt(100 * PRACTICAL_ROA_MARGIN)}$ percentage points "
-                "smaller"
+                + ("kept" if ok_safe else "not kept")
+                + ", the explicit IC "
+                + ("cheaper" if ok_cheap else "not cheaper")
+                + " per step than every robust MPC, and its region of attraction "
+                + ("at most" if ok_roa else "more than")
+                + rf" ${fmt(100 * PRACTICAL_ROA_MARGIN)}$ percentage points smaller than the "
+                "best robust MPC's"
             ),
             "evidence": (
                 "the criterion: no guaranteed loop violated a constraint ("
@@ -1355,61 +1392,83 @@ def guarantee_summary(
     pairs: dict[str, Any] | None = None,
     timing: dict[str, Any] | None = None,
 ) -> str:
-    """Two sentences for the abstract and the conclusion: the question and the equal-guarantee
-    verdicts (region of attraction, safety), each with its evidence; from the metrics."""
+    """The study's question and its answer, for the abstract and the conclusion: one item
+    per verdict (region of attraction, then the original's claims), each with its effect
+    and how many starts it rests on, numbers rounded for reading (the full evidence is in
+    Table~\\ref{tab:claims} and the volume table); from the metrics."""
     from .stats import verdict
 
     refs = [c for c in ("line", "circle", "figure_eight") if c in study and "volume" in study[c]]
     if not refs:
         return ""
     n = int(study[refs[0]]["volume"]["ic"]["starts"])
-    parts = []
-    for k, name in (("rcmpc", "the robust-constraint MPC"), ("tube", "the tube MPC")):
-        cells = []
+    names = [STUDY_CASES[c] for c in refs]
+    items = []
+    # the region of attraction: each robust MPC's converged share against IC's, paired
+    roa = []
+    for k, name in (("rcmpc", "The robust-constraint MPC"), ("tube", "The tube MPC")):
+        ds, ws, where = [], [], []
         for c in refs:
             p = study[c]["volume"].get(f"{k}_vs_ic", {}).get("converged")
-            if p is None:
-                continue
-            vv = verdict(p["difference_lo"], p["difference_hi"], "positive")
-            word = {"holds": "larger", "does not hold": "smaller", "not shown": "not shown larger"}
-            cells.append(
-                rf"{STUDY_CASES[c]}: {word[vv]}, ${fmt(100 * p['difference'])}$ percentage "
-                rf"points, 95\,\% interval ${_pp(p['difference_lo'], p['difference_hi'])}$"
+            if p is not None:
+                ds.append(100 * float(p["difference"]))
+                ws.append(verdict(p["difference_lo"], p["difference_hi"], "positive"))
+                where.append(STUDY_CASES[c])
+        if not ds:
+            continue
+        word = {"holds": "more", "does not hold": "less", "not shown": "not shown different"}
+        if all(w == ws[0] for w in ws) and ws[0] != "not shown":
+            lo, hi = min(abs(d) for d in ds), max(abs(d) for d in ds)
+            span = f"{lo:.1f}" + (f" to {hi:.1f}" if f"{hi:.1f}" != f"{lo:.1f}" else "")
+            text = (
+                f"{name} converges from {span} percentage points {word[ws[0]]} of the box $X$ "
+                "than IC (every 95\\,\\% interval "
+                + ("above" if ws[0] == "holds" else "below")
+                + f" zero; {', '.join(where)})"
             )
-        if cells:
-            parts.append(f"{name} against IC (" + "; ".join(cells) + ")")
-    viol = {
-        k: sum(int(study[c]["volume"][k]["violated"]) for c in refs if k in study[c]["volume"])
-        for k in ("ic", "rcmpc", "tube", "mpc1", "mpc2")
-    }
-    g = viol["ic"] + viol["rcmpc"] + viol["tube"]
+        else:
+            text = f"{name} against IC: " + ", ".join(
+                f"{w_}: {d:+.1f} points ({word[v]})" for w_, d, v in zip(where, ds, ws, strict=True)
+            )
+        missing = [STUDY_CASES[c] for c in refs if STUDY_CASES[c] not in where]
+        if missing:
+            text += f"; it has no design on the {' and '.join(missing)}"
+        roa.append(text + ".")
+    if roa:
+        items.append(r"\emph{Region of attraction:} " + " ".join(roa))
+    if pairs is not None and timing is not None:
+        for cl in claims(study, pairs, timing):
+            items.append(rf"\emph{{{cl['claim']}:}} {cl['verdict']}. {_capital(cl['short'])}.")
+    else:  # the safety verdict alone (no timing or pairs): from the volumes
+        viol = {
+            k: sum(int(study[c]["volume"][k]["violated"]) for c in refs if k in study[c]["volume"])
+            for k in ("ic", "rcmpc", "tube", "mpc1", "mpc2")
+        }
+        g = viol["ic"] + viol["rcmpc"] + viol["tube"]
+        items.append(
+            r"\emph{IC is safer:} "
+            + (
+                "no guaranteed controller violated a constraint"
+                if g == 0
+                else rf"the guaranteed controllers violated a constraint in ${g}$ loops"
+            )
+            + rf", the nominal MPC1 and MPC2 in ${viol['mpc1']}$ and ${viol['mpc2']}$."
+        )
     return (
-        "Is interpolation control safer, cheaper or better than MPC when both carry the same "
-        rf"guarantee? From ${n}$ uniform random starts per task (95\,\% intervals, start by "
-        "start), the region of attraction of "
-        + "; of ".join(parts)
-        + ". "
-        + (
-            "No guaranteed controller violated a constraint"
-            if g == 0
-            else rf"The guaranteed controllers violated a constraint in ${g}$ loops"
-        )
-        + rf", the nominal MPC1 and MPC2 in ${viol['mpc1']}$ and ${viol['mpc2']}$: IC is safer "
-        "than a nominal MPC"
-        + ("" if viol["mpc1"] + viol["mpc2"] > 0 else " (not shown: neither violated)")
-        + ", not than an MPC with the same guarantee."
-        + (
-            " The original's claims, judged: "
-            + "; ".join(
-                f"\\emph{{{c['claim']}}}: {c['verdict']} ({c['short']})"
-                for c in claims(study, pairs, timing)
-            )
-            + " (the evidence of each: Table~\\ref{tab:claims})."
-            if pairs is not None and timing is not None
-            else ""
-        )
-        + "\n"
+        r"\textbf{Is interpolation control safer, cheaper or better than MPC when both carry "
+        r"the same guarantee?} "
+        + rf"From ${n}$ uniform random starts in the error box $X$ per task ({', '.join(names)}) "
+        + "and controller, each verdict on its paired 95\\,\\% intervals "
+        + "(Section~\\ref{sec:equalguarantees}; evidence in Table~\\ref{tab:claims}):\n"
+        + "\\begin{itemize}\\setlength{\\itemsep}{0pt}\n"
+        + "".join(f"\\item {it}\n" for it in items)
+        + "\\end{itemize}\n"
     )
+
+
+def _capital(text: str) -> str:
+    """The text with its first letter capitalized (a clause made a sentence)."""
+    return text[:1].upper() + text[1:] if text else text
 
 
 def conclusion(
@@ -1417,8 +1476,10 @@ def conclusion(
     cmp_: dict[str, Any],
     ratio_time: float,
     timing: dict[str, Any] | None = None,
+    original: dict[str, Any] | None = None,
 ) -> str:
-    """The conclusion, worded from the results (no number in it is typed)."""
+    """The conclusion, worded from the results (no number in it is typed); ``original``:
+    the parameters of the original's own comparison (its N and MPC horizon), if given."""
     nom, rob, imp, m1, m2 = (
         m[s] for s in ("nominal_ic", "robust_ic", "improved_ic", "mpc1", "mpc2")
     )
@@ -1478,36 +1539,20 @@ def conclusion(
         else r"An MPC run left its input bounds."
     )
     st = cmp_["study"]
-    cases = [c for c in STUDY_CASES if c in st]
-    ic_viol = max(float(st[c]["ic"]["grid"]["share_violated"]) for c in cases)
-    mpc_viol = max(
-        float(st[c][k]["grid"]["share_violated"])
-        for c in cases
-        for k in ("mpc1", "mpc2")
-        if k in st[c]
-    )
-    viol_in = sum(
-        int(st[c][k]["in_cn"]["violated"]) for c in cases for k in ("mpc1", "mpc2") if k in st[c]
-    )
-    more = sum(
-        float(st[c]["mpc1"]["grid"]["share_converged"])
-        > float(st[c]["ic"]["grid"]["share_converged"])
-        for c in cases
+    o = original or {}
+    setup = (
+        rf" (improved IC with $N = {o['N']}$ against MPC1 with horizon ${o['horizon']}$)"
+        if "N" in o and "horizon" in o
+        else ""
     )
     out.append(
-        "In the fair study (the same model, sets, weights, $N$ and starts), "
-        + ("IC never left its constraints" if ic_viol == 0 else "IC left its constraints")
-        + (
-            rf" while the MPCs did from up to ${fmt(100 * mpc_viol)}\,\%$ of a task's starts"
-            + (" (none inside the IC's $C_N$)" if viol_in == 0 else "")
-            if mpc_viol > 0
-            else " and neither did the MPCs"
-        )
-        + rf"; MPC1 converged from more starts than IC on ${more}$ of ${len(cases)}$ tasks, "
-        + "and the step of the original's comparison takes "
-        + rf"${fmt(ratio_time)}$ times as long for MPC1 as for the improved IC."
+        f"The original's own comparison{setup} is reproduced: MPC1's step takes "
+        + rf"${fmt(ratio_time)}$ times as long as the IC's. It sets a robust design against "
+        "a nominal one, with different horizons, so the study of "
+        "Section~\\ref{sec:equalguarantees} asks the question again with equal guarantees, "
+        "each controller at its best implementation."
     )
-    out.append(guarantee_summary(st, cmp_.get("pairs"), timing))
+    out.append("\n" + guarantee_summary(st, cmp_.get("pairs"), timing))  # its own paragraph
     return "\n".join(out) + "\n"
 
 
@@ -1622,7 +1667,8 @@ def write_generated(root: str | Path = ".") -> list[Path]:
     macros.append(rf"\newcommand{{\TimeMpcOneCvxpy}}{{{fmt(float(rb['median_us']))}}}")
     p = gen / "conclusion.tex"
     timing_c = _read(base / "results" / "comparison" / "timing.json")
-    p.write_text(conclusion(metrics, cmp_, ratio, timing_c))
+    original = checked("comparison", section_params(base)["comparison"])["original"]
+    p.write_text(conclusion(metrics, cmp_, ratio, timing_c, original))
     files.append(p)
     p = gen / "comparison_verdict.tex"
     p.write_text(comparison_verdict(orig, ratio))

@@ -18,6 +18,10 @@ terminal ingredients, from one start pose.
 
 from __future__ import annotations
 
+import threading
+from collections.abc import Callable
+from concurrent.futures import ThreadPoolExecutor
+from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
@@ -390,6 +394,33 @@ def batch_volume(
     return est
 
 
+def _feasible_volumes(case: Case, tube_lps: int) -> dict[str, float | tuple[float, float] | None]:
+    """The volumes of the guaranteed controllers' feasible sets: the IC's C_N and the
+    robust-constraint MPC's set (polytopes), the tube MPC's as an interval (a projection
+    from 67-D, bounded by ``tube_lps`` support LPs)."""
+    fvol: dict[str, float | tuple[float, float] | None] = {"ic": float(case.design.C_N.volume)}
+    if "rcmpc" in case.controllers:
+        fvol["rcmpc"] = float(case.shared("rcmpc").feasible_set().volume)
+    if "tube" in case.controllers:
+        fvol["tube"] = case.shared("tube").feasible_set_bounds(tube_lps).volume
+    return fvol
+
+
+def _tube_sizes(case: Case) -> dict[str, Any] | None:
+    """The tube's sizes (W, the mismatch, its shape; :meth:`TubeMPC.sizes`), also where the
+    study leaves the tube out (None if it cannot be built at all)."""
+    assert case.model is not None
+    try:
+        tube = (
+            case.shared("tube")
+            if "tube" in case.controllers
+            else TubeMPC(case.model, case.design, case.Q, case.R, case.N)
+        )
+        return dict(tube.sizes())
+    except (EmptySetError, SolverError):
+        return None
+
+
 def _pair_entry(
     name: str, frame: str, r1: list[dict[str, Any]], r2: list[dict[str, Any]]
 ) -> dict[str, Any]:
@@ -425,44 +456,173 @@ def _coinciding(runs: dict[str, Any], labels: dict[str, str]) -> str:
     return "".join(out)
 
 
-def run(params: dict[str, Any], out_dir: str | Path = ".") -> SectionResult:
-    q = validate(params)
+@dataclass(frozen=True)
+class Tasks:
+    """The study's tasks: the three references and the seed (:func:`cases`) and the
+    MPC1-against-MPC2 pairs (:func:`pair_cases`)."""
+
+    cases: list[Case]
+    pairs: list[PairCase]
+
+    @property
+    def by_name(self) -> dict[str, Case]:
+        return {c.name: c for c in self.cases}
+
+
+def tasks(q: dict[str, Any], progress: Callable[[str], None] | None = None) -> Tasks:
+    """Step 1: the designs of every task (the tracking IC's model, sets and controllers per
+    reference, the tube MPC's sets) and the pairs' references, from checked parameters."""
     if q["scheduler"]:
         check_scheduler(q["scheduler"])  # before the designs, not after them
+    say = progress or (lambda _m: None)
+    say("designing the tasks (the tracking IC per reference, the tube MPC's sets) ...")
     cs = cases(q)
-    by_name = {c.name: c for c in cs}
-    # the maps: every (case, controller, start) on the cluster, results in row order
-    pcs = pair_cases(q)
-    rows, what = sweep_rows(cs, q["grid"])
-    vrows, vwhat, vstarts = volume_rows(cs, q["volume_starts"], q["volume_seed"])
-    prows, pwhat = pair_rows(pcs, len(cs), q["pairs"]["starts"], q["pairs"]["seed"])
-    every = run_sweep(
-        LoopTask((*cs, *pcs)),
-        np.vstack([rows, vrows, prows]),
-        scheduler=q["scheduler"] or None,
-        n_workers=q["workers"] or None,
-        label="comparison",
-    )
-    results = every[: len(rows)]
-    vresults = every[len(rows) : len(rows) + len(vrows)]
-    presults = every[len(rows) + len(vrows) :]
-    vgrouped: dict[tuple[str, str], list[dict[str, Any]]] = {}
-    for (cname, key, _k), r in zip(vwhat, vresults, strict=True):
-        vgrouped.setdefault((cname, key), []).append(r)
-    pgrouped: dict[tuple[str, str], list[dict[str, Any]]] = {}
-    for (pname, key, _k), r in zip(pwhat, presults, strict=True):
-        pgrouped.setdefault((pname, key), []).append(r)
-    # one common start per case, every controller (the figures' runs)
-    e0s = {c.name: nominal_start(c) for c in cs}
-    single = {c.name: {k: evaluate(c, k, e0s[c.name]) for k in c.controllers} for c in cs}
-    trajs = {c.name: {k: c.run(k, e0s[c.name]) for k in c.controllers} for c in cs}
-    original, orig_runs, orig_design, orig_errs = _original(q)
+    for c in cs:
+        left_out = "; ".join(f"{k} left out: {why}" for k, why in c.skipped)
+        say(
+            f"{c.name}: controllers {', '.join(c.controllers)}"
+            + (f" ({left_out})" if left_out else "")
+        )
+    return Tasks(cs, pair_cases(q))
 
-    study: dict[str, Any] = {}
+
+@dataclass(frozen=True)
+class LoopResults:
+    """The sweep's closed loops, grouped per (task, controller) in start order: ``grid`` (the
+    slice maps, slice after slice), ``volume`` (the uniform starts) and ``pairs``; the
+    uniform starts per task."""
+
+    grid: dict[tuple[str, str], list[dict[str, Any]]]
+    volume: dict[tuple[str, str], list[dict[str, Any]]]
+    pairs: dict[tuple[str, str], list[dict[str, Any]]]
+    volume_starts: dict[str, np.ndarray]
+
+
+class Loops:
+    """Step 2: every closed loop of the study on the Dask cluster, run in the background
+    (:func:`icmpc.sweep.run_sweep` in a thread: this process goes on with the steps that
+    need no closed loop); :meth:`result` waits for them, :meth:`stop` ends them early."""
+
+    def __init__(self, q: dict[str, Any], t: Tasks) -> None:
+        cs, pcs = t.cases, t.pairs
+        rows, self._what = sweep_rows(cs, q["grid"])
+        vrows, self._vwhat, self._vstarts = volume_rows(cs, q["volume_starts"], q["volume_seed"])
+        prows, self._pwhat = pair_rows(pcs, len(cs), q["pairs"]["starts"], q["pairs"]["seed"])
+        self._stop = threading.Event()
+        self._pool = ThreadPoolExecutor(max_workers=1, thread_name_prefix="icmpc-sweep")
+        self._future = self._pool.submit(
+            run_sweep,
+            LoopTask((*cs, *pcs)),
+            np.vstack([rows, vrows, prows]),
+            scheduler=q["scheduler"] or None,
+            n_workers=q["workers"] or None,
+            label="comparison",
+            stop=self._stop,
+        )
+        self._pool.shutdown(wait=False)
+        self._result: LoopResults | None = None
+
+    def stop(self) -> None:
+        """End the sweep within about one chunk (its :meth:`result` raises then)."""
+        self._stop.set()
+
+    def result(self) -> LoopResults:
+        """The closed loops (waits for the sweep; its error, e.g. a lost scheduler, raised)."""
+        if self._result is None:
+            every = self._future.result()
+            n, nv = len(self._what), len(self._vwhat)
+            grouped: dict[tuple[str, str], list[dict[str, Any]]] = {}
+            for (cname, key, _sl, _k), r in zip(self._what, every[:n], strict=True):
+                grouped.setdefault((cname, key), []).append(r)
+            vgrouped: dict[tuple[str, str], list[dict[str, Any]]] = {}
+            for (cname, key, _k), r in zip(self._vwhat, every[n : n + nv], strict=True):
+                vgrouped.setdefault((cname, key), []).append(r)
+            pgrouped: dict[tuple[str, str], list[dict[str, Any]]] = {}
+            for (pname, key, _k), r in zip(self._pwhat, every[n + nv :], strict=True):
+                pgrouped.setdefault((pname, key), []).append(r)
+            self._result = LoopResults(grouped, vgrouped, pgrouped, self._vstarts)
+        return self._result
+
+
+def start_loops(q: dict[str, Any], t: Tasks) -> Loops:
+    """Step 2: start every closed loop of the study on the cluster (in the background)."""
+    return Loops(q, t)
+
+
+@dataclass(frozen=True)
+class FeasibleSets:
+    """The guaranteed controllers' feasible-set volumes per task (the IC's C_N, the
+    robust-constraint MPC's set, the tube MPC's as an interval) and the tube's sizes."""
+
+    volumes: dict[str, dict[str, float | tuple[float, float] | None]]
+    tube_sizes: dict[str, dict[str, Any] | None]
+
+
+def feasible_sets(q: dict[str, Any], t: Tasks) -> FeasibleSets:
+    """Step 3: the volumes of the guaranteed controllers' feasible sets, to set beside the
+    regions of attraction the loops estimate (the tube's: ``tube_volume_lps`` support LPs)."""
+    return FeasibleSets(
+        {c.name: _feasible_volumes(c, q["tube_volume_lps"]) for c in t.cases},
+        {c.name: _tube_sizes(c) for c in t.cases if c.model is not None},
+    )
+
+
+@dataclass(frozen=True)
+class SingleRuns:
+    """Per task, the common start (:func:`nominal_start`), every controller's metrics from
+    it and its trajectory (the figures' runs)."""
+
+    starts: dict[str, np.ndarray]
+    metrics: dict[str, dict[str, dict[str, Any]]]
+    trajectories: dict[str, dict[str, Trajectory]]
+
+
+def single_runs(t: Tasks) -> SingleRuns:
+    """Step 4: every controller from one common start per task, inside every feasible set."""
+    e0s = {c.name: nominal_start(c) for c in t.cases}
+    return SingleRuns(
+        e0s,
+        {c.name: {k: evaluate(c, k, e0s[c.name]) for k in c.controllers} for c in t.cases},
+        {c.name: {k: c.run(k, e0s[c.name]) for k in c.controllers} for c in t.cases},
+    )
+
+
+@dataclass(frozen=True)
+class Original:
+    """The original report's own comparison: its metrics, runs, design and errors."""
+
+    metrics: dict[str, Any]
+    runs: dict[str, Trajectory]
+    design: Any
+    errors: dict[str, np.ndarray]
+
+
+def original(q: dict[str, Any]) -> Original:
+    """Step 5: the original's set-up (improved IC with ``original.N`` steps against MPC1 with
+    its own horizon), kept as a row."""
+    return Original(*_original(q))
+
+
+def study(
+    q: dict[str, Any],
+    t: Tasks,
+    loops: LoopResults,
+    sets: FeasibleSets,
+    runs: SingleRuns,
+    orig: Original,
+    progress: Callable[[str], None] | None = None,
+) -> tuple[dict[str, Any], dict[str, Any]]:
+    """Step 6: the study's metrics (per task and controller: the maps' shares, the volumes
+    with their intervals, the paired comparisons; the pairs; the original's row) and its
+    compute times (every controller's step timed on the same states, on a quiet machine:
+    after the loops)."""
+    say = progress or (lambda _m: None)
+    cs = t.cases
+    grouped, vgrouped, pgrouped = loops.grid, loops.volume, loops.pairs
+    vstarts = loops.volume_starts
+    single = runs.metrics
+    study_: dict[str, Any] = {}
     timing: dict[str, Any] = {}
-    grouped: dict[tuple[str, str], list[dict[str, Any]]] = {}
-    for (cname, key, _sl, _k), r in zip(what, results, strict=True):
-        grouped.setdefault((cname, key), []).append(r)
     starts_of = {c.name: grid_starts(c, q["grid"]) for c in cs}
     for c in cs:
         starts = starts_of[c.name]
@@ -471,7 +631,7 @@ def run(params: dict[str, Any], out_dir: str | Path = ".") -> SectionResult:
         inside = inside[uniq]
         entry: dict[str, Any] = {
             "title": CASE_TITLES[c.name],
-            "start": e0s[c.name].tolist(),
+            "start": runs.starts[c.name].tolist(),
             "grid_starts": int(uniq.size),
             "share_in_cn": float(np.mean(inside)),
             "volume_cn": float(c.design.C_N.volume),
@@ -509,13 +669,8 @@ def run(params: dict[str, Any], out_dir: str | Path = ".") -> SectionResult:
             entry["mpc1_vs_mpc2"] = paired(res_u["mpc1"], res_u["mpc2"])
         # the region-of-attraction volumes from the uniform starts, with the exact volumes of
         # the guaranteed controllers' feasible sets where they are polytopes
-        fvol: dict[str, float | tuple[float, float] | None] = {"ic": float(c.design.C_N.volume)}
-        if "rcmpc" in c.controllers:
-            fvol["rcmpc"] = float(c.shared("rcmpc").feasible_set().volume)
-        if "tube" in c.controllers:  # a projection from 67-D: an interval from support LPs
-            fvol["tube"] = c.shared("tube").feasible_set_bounds(q["tube_volume_lps"]).volume
         vres = {key: vgrouped[(c.name, key)] for key in c.controllers}
-        entry["volume"] = volume_summary(c, vres, fvol)
+        entry["volume"] = volume_summary(c, vres, sets.volumes[c.name])
         if c.model is not None:  # the explicit IC from many more starts, in batch
             entry["volume"]["ic_batch"] = batch_volume(
                 c,
@@ -526,38 +681,50 @@ def run(params: dict[str, Any], out_dir: str | Path = ".") -> SectionResult:
             )
         entry["skipped"] = dict(c.skipped)
         if c.model is not None:
-            try:
-                entry["tube_sizes"] = (
-                    c.shared("tube")
-                    if "tube" in c.controllers
-                    else TubeMPC(c.model, c.design, c.Q, c.R, c.N)
-                ).sizes()
-            except (EmptySetError, SolverError):
-                entry["tube_sizes"] = None
+            entry["tube_sizes"] = sets.tube_sizes[c.name]
         for key in c.controllers:
             timing[c.name][f"volume_{key}"] = time_stats(vres[key])
         if c.model is not None:  # every controller's step on the same states, side by side
+            say(f"{c.name}: timing every controller's step on the same states ...")
             states = timing_states(c, vstarts[c.name], q["timing_states"])
             timing[c.name]["side_by_side"] = time_controllers(c, states)
-        study[c.name] = entry
+        study_[c.name] = entry
     # MPC1 against MPC2 where they differ: the study's figure eight and the pairs
     pairs: dict[str, Any] = {}
-    fe = by_name.get("figure_eight")
+    fe = t.by_name.get("figure_eight")
     if fe is not None and {"mpc1", "mpc2"} <= set(fe.controllers):
         r1, r2 = vgrouped[("figure_eight", "mpc1")], vgrouped[("figure_eight", "mpc2")]
         pairs["figure_eight"] = _pair_entry("figure_eight", "robot", r1, r2)
-    for pc in pcs:
+    for pc in t.pairs:
         r1, r2 = pgrouped[(pc.name, "mpc1")], pgrouped[(pc.name, "mpc2")]
         pairs[pc.name] = _pair_entry(pc.name, pc.frame, r1, r2)
         timing[f"pair_{pc.name}"] = {k: time_stats(pgrouped[(pc.name, k)]) for k in pc.controllers}
     metrics = {
-        "study": study,
+        "study": study_,
         "pairs": pairs,
-        "original": original,
+        "original": orig.metrics,
         "grid": q["grid"],
         "N": q["N"],
     }
+    return metrics, timing
 
+
+def write(
+    params: dict[str, Any],
+    q: dict[str, Any],
+    t: Tasks,
+    loops: LoopResults,
+    metrics: dict[str, Any],
+    timing: dict[str, Any],
+    runs: SingleRuns,
+    orig: Original,
+    out_dir: str | Path = ".",
+) -> SectionResult:
+    """Step 7: the files (metrics, timing, the maps as tables, the figures, the Rerun
+    recordings) under ``out_dir``."""
+    cs, grouped, trajs, e0s = t.cases, loops.grid, runs.trajectories, runs.starts
+    starts_of = {c.name: grid_starts(c, q["grid"]) for c in cs}
+    orig_runs, orig_design, orig_errs = orig.runs, orig.design, orig.errors
     res_dir, fig_dir, rrd = section_paths(out_dir, NAME)
     files = [write_json(res_dir / "metrics.json", metrics)]
     files.append(write_json(res_dir / "timing.json", timing, rounded=False))
@@ -691,5 +858,74 @@ def run(params: dict[str, Any], out_dir: str | Path = ".") -> SectionResult:
         {"C_N": orig_design.C_N},
         metrics,
         files,
-        extra={"mpc": orig_runs["mpc"], "study": trajs, "cases": by_name},
+        extra={"mpc": orig_runs["mpc"], "study": trajs, "cases": t.by_name},
     )
+
+
+def _estimate(v: dict[str, Any] | None) -> str:
+    """A region-of-attraction volume and its 95 % interval, for a table: ``0.542 [0.51, 0.57]``."""
+    if v is None:
+        return "not designed"
+    return f"{v['volume']:.3g} [{v['volume_lo']:.3g}, {v['volume_hi']:.3g}]"
+
+
+def _feasible(v: dict[str, Any] | None) -> str:
+    """A feasible set's volume for a table: a number, an interval, or "no guarantee"."""
+    if v is None:
+        return "not designed"
+    if v.get("feasible_set_volume_bounds") is not None:
+        lo, hi = v["feasible_set_volume_bounds"]
+        return f"[{lo:.3g}, {hi:.3g}]"
+    if v.get("feasible_set_volume") is not None:
+        return f"{v['feasible_set_volume']:.3g}"
+    return "no guarantee"
+
+
+def summary(metrics: dict[str, Any]) -> dict[str, dict[str, Any]]:
+    """The study's main numbers per reference task, for a compact table: each controller's
+    region-of-attraction volume with its 95 % interval (``volume_<controller>``, from the
+    uniform starts; the explicit IC's from the batch starts), the guaranteed controllers'
+    feasible-set volumes (``feasible_<controller>``) and the violating loops of the
+    guaranteed and of the nominal controllers."""
+    out: dict[str, dict[str, Any]] = {}
+    for name in REFERENCES:
+        e = metrics["study"].get(name)
+        if e is None:
+            continue
+        v = e["volume"]
+        out[name] = {
+            "box_volume": float(v["box_volume"]),
+            "volume_ic": _estimate(v.get("ic")),
+            "volume_ic_batch": _estimate(v.get("ic_batch")),
+            "feasible_ic": _feasible(v.get("ic")),
+            "volume_rcmpc": _estimate(v.get("rcmpc")),
+            "feasible_rcmpc": _feasible(v.get("rcmpc")),
+            "volume_tube": _estimate(v.get("tube")),
+            "feasible_tube": _feasible(v.get("tube")),
+            "volume_mpc1": _estimate(v.get("mpc1")),
+            "volume_mpc2": _estimate(v.get("mpc2")),
+            "violated_guaranteed": sum(
+                int(v[k]["violated"]) for k in ("ic", "rcmpc", "tube") if k in v
+            ),
+            "violated_nominal": sum(int(v[k]["violated"]) for k in ("mpc1", "mpc2") if k in v),
+        }
+    return out
+
+
+def run(params: dict[str, Any], out_dir: str | Path = ".") -> SectionResult:
+    """The section from its parameters (``icmpc run comparison``): the steps of the
+    notebook, in its order: the loops run on the cluster while this process computes the
+    feasible sets, the single runs and the original's set-up."""
+    q = validate(params)
+    t = tasks(q)
+    loops = start_loops(q, t)
+    try:
+        sets = feasible_sets(q, t)
+        runs = single_runs(t)
+        orig = original(q)
+    except BaseException:  # an error here, or Ctrl-C: the sweep stops too
+        loops.stop()
+        raise
+    done = loops.result()
+    metrics, timing = study(q, t, done, sets, runs, orig)
+    return write(params, q, t, done, metrics, timing, runs, orig, out_dir)

@@ -331,6 +331,16 @@ def write(
                 error_labels=ROBOT_FRAME_LABELS,
             )
         )
+    # the three designs' sets in 3-D (the phase planes show projections only)
+    panels = {
+        TITLES[name]: {
+            "X": designs[name][1].X,
+            "C_N": designs[name][2].C_N,
+            "Omega": designs[name][2].Omega,
+        }
+        for name in REFERENCES
+    }
+    files += figures.save(figures.sets_3d(panels), fig_dir, "sets_3d", NOTEBOOK)
     files.append(write_json(res_dir / "metrics.json", metrics))
     files.append(write_json(res_dir / "sets.json", sets_out))
     files.append(write_json(res_dir / "timing.json", timings, rounded=False))
