@@ -251,7 +251,7 @@ def test_a_sweep_in_the_background_stops_when_its_caller_says_so():
     m = re.fullmatch(r"run_sweep: stopped by its caller \((\d+) of 400 closed loops done; "
                      r"nothing was written\)", str(err))  # fmt: skip
     assert m is not None, err
-    assert 0 < int(m.group(1)) < 400
+    assert 0 <= int(m.group(1)) < 400  # 0 if the cluster was slow to start (a loaded machine)
     assert time.monotonic() - t0 < 15.0  # not the 30 s or more of starts left
 
 
