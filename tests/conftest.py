@@ -3,9 +3,14 @@ the recordings, the results) or copy it (the README's lines)."""
 
 from __future__ import annotations
 
+import os
 import subprocess
 import sys
 from pathlib import Path
+
+# before numpy is imported here and in the workers pytest-xdist starts (they inherit it):
+# one BLAS thread per process, as `import icmpc` sets it (see lib/icmpc/__init__.py)
+os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
 
 import pytest
 

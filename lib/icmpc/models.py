@@ -584,7 +584,8 @@ def _sampled_range(
 
 def _sinc(x: ArrayLike) -> Array:
     """sin(x)/x (unnormalized), analytic at 0."""
-    return np.sinc(np.asarray(x) / np.pi)
+    out: Array = np.sinc(np.asarray(x) / np.pi)
+    return out
 
 
 def _max_abs_trig(P: Array, Q: Array, E: float) -> Array:

@@ -347,14 +347,14 @@ def _empty_cause(
     g_nominal: Array | None,
     labels: Array,
     names: tuple[str, ...],
-    new: Array | None = None,
+    new: NDArray[np.bool_] | None = None,
 ) -> str:
     """Which group of rows of the empty set {F x <= g} makes it empty: the new rows (``new``,
     those of the failing iteration; all rows if None) of each label (the constraint they came
     from) and the tightening by W (``g_nominal``: the offsets without it) are dropped in turn,
     one LP each; the groups whose removal makes the set nonempty again are named, in one
     line."""
-    new_ = np.ones(F.shape[0], dtype=bool) if new is None else new
+    new_: NDArray[np.bool_] = np.ones(F.shape[0], dtype=bool) if new is None else new
     restore = []
     for L in sorted(set(labels[new_].tolist())):
         keep = ~((labels == L) & new_)
