@@ -4,6 +4,8 @@ directly against the same QP through qpsolvers."""
 
 from __future__ import annotations
 
+import contextlib
+
 import numpy as np
 import pytest
 
@@ -75,3 +77,78 @@ def test_tracking_mpc_window_memo_gives_the_qp_of_the_rounded_window(prediction)
         assert qp is mpc._qp_for(*mpc._window(w))
     n_raw = len(mpc._keys)
     assert len(set(mpc._keys.values())) <= 30 < n_raw  # raw variants share one rounded key
+
+
+@pytest.mark.parametrize("prediction", ["frozen", "time-varying"])
+@pytest.mark.parametrize("shared", [False, True])
+def test_fresh_copy_solves_as_a_controller_built_anew(prediction, shared):
+    """``fresh()`` (the study's MPC per closed loop): after the original has solved other
+    states (its DAQP workspace warm, its window map full), a fresh copy gives, state after
+    state along a figure eight, the very inputs, plans, costs and statuses of a TrackingMPC
+    built anew from the same arguments, and the original's own answers do not change
+    because a copy ran; a LinearMPC's copy likewise."""
+    from icmpc.control import LinearMPC, TrackingMPC, design_tracking_ic
+    from icmpc.errors import InfeasibleError
+    from icmpc.models import reference_range, tracking_model
+
+    ref = FigureEight(2.0, 40.0)
+    rr = reference_range(ref)
+    m = tracking_model(
+        rr, dt=0.1, e_max=(0.5, 0.5, 0.5), omega_bounds=(rr.omega_min - 0.2, rr.omega_max + 0.2)
+    )
+    d = design_tracking_ic(m, N=4, directions=40)
+    cache: dict[bytes, object] | None = {} if shared else None
+
+    def build() -> TrackingMPC:
+        return TrackingMPC(
+            m, [1.0, 1.0, 0.5], [0.1, 0.1], 4, d.Omega, prediction=prediction, qp_cache=cache
+        )
+
+    rng = np.random.default_rng(8)
+    lo, hi = -0.5 * np.ones(3), 0.5 * np.ones(3)
+
+    def answers(ctrl: TrackingMPC, seq: list[tuple[np.ndarray, int]]) -> list[tuple]:
+        out = []
+        for e, k in seq:
+            try:
+                r = ctrl.control(e, ref.sample(0.1 * (k + np.arange(5))))
+                out.append((r.u.tobytes(), r.u_plan.tobytes(), r.cost, r.status))
+            except InfeasibleError:
+                out.append(("infeasible",))
+        return out
+
+    warm = [(rng.uniform(lo, hi), int(k)) for k in rng.integers(0, 40, 60)]
+    seq = [(rng.uniform(lo, hi), int(k)) for k in rng.integers(0, 40, 60)]
+    seq += [(0.3 * e, k + 1) for e, k in seq[:30]]  # near states: warm starts matter
+    original = build()
+    answers(original, warm)  # the original's workspace and maps now hold this history
+    copy_ = original.fresh()
+    assert copy_._ws is None and copy_._keys == {} and original._ws is not None
+    assert (copy_._cache is original._cache) is shared  # a shared cache stays shared
+    got = answers(copy_, seq)
+    assert got == answers(build(), seq)
+    assert sum(a[0] != "infeasible" for a in got) >= 20  # most states were solved
+    # the original, after the copy ran, answers as it did (its state is its own)
+    twin = build()
+    answers(twin, warm)
+    assert answers(original, seq) == answers(twin, seq)
+
+    if prediction == "frozen" and not shared:
+        A, B = m.centre
+        lin = LinearMPC(A, B, np.diag([1.0, 1.0, 0.5]), np.diag([0.1, 0.1]), 4, m.X, m.U, d.Omega)
+        for e, _ in warm:
+            with contextlib.suppress(InfeasibleError):
+                lin.control(e)
+        fresh, anew = (
+            lin.fresh(),
+            LinearMPC(A, B, np.diag([1.0, 1.0, 0.5]), np.diag([0.1, 0.1]), 4, m.X, m.U, d.Omega),
+        )
+        for e, _ in seq:
+            try:
+                a = fresh.control(e)
+            except InfeasibleError:
+                with pytest.raises(InfeasibleError):
+                    anew.control(e)
+                continue
+            b = anew.control(e)
+            assert a.u.tobytes() == b.u.tobytes() and a.cost == b.cost

@@ -185,6 +185,8 @@ class Case:
                 obj = TubeMPC(self.model, d, self.Q, self.R, self.N, outer_directions=60)
             elif key == "mpc_qps":  # the MPCs' condensed QPs, one per reference window
                 obj = {}
+            elif key in ("mpc1", "mpc2"):  # built once: each loop runs a fresh() copy
+                obj = self._mpc(key)
             elif key == "eic":  # the explicit IC (read only): timed and run in batch
                 obj = ExplicitInterpolationControl.from_design(d)
             else:
@@ -215,6 +217,13 @@ class Case:
             return InterpolationControl(d.K, d.Omega, d.C_N, self.shared("vertex_control"))
         if key in ("rcmpc", "tube"):
             return self.shared(key)
+        # MPC1, MPC2: a fresh copy of the process's one (no workspace or warm start carried
+        # over; the same inputs as an MPC built anew, without its 1-5 ms set-up per loop)
+        return self.shared(key).fresh()
+
+    def _mpc(self, key: str) -> LinearMPC | TrackingMPC:
+        """MPC1 or MPC2 of this case as built for a closed loop (the seed: one LinearMPC)."""
+        d = self.design
         if self.model is None:
             return LinearMPC(d.A[0], d.B[0], self.Q, self.R, self.N, d.X, d.U, terminal=d.Omega)
         return TrackingMPC(
@@ -331,19 +340,26 @@ class PairCase:
             raise DimensionError(f"pair {self.name!r} has mpc1 and mpc2, got {key!r}")
         prediction = "frozen" if key == "mpc1" else "time-varying"
         if self.model is not None:
-            ck = (self.fingerprint, "mpc_qps")
-            cache = _SHARED.get(ck)
-            if cache is None:
-                cache = _keep(ck, {})
-            return TrackingMPC(
-                self.model,
-                self.Q,
-                self.R,
-                self.N,
-                self.terminal,
-                prediction=prediction,  # type: ignore[arg-type]
-                qp_cache=cache,
-            )
+            mk = (self.fingerprint, key)
+            mpc = _SHARED.get(mk)
+            if mpc is None:  # built once per process: each loop runs a fresh() copy
+                ck = (self.fingerprint, "mpc_qps")
+                cache = _SHARED.get(ck)
+                if cache is None:
+                    cache = _keep(ck, {})
+                mpc = _keep(
+                    mk,
+                    TrackingMPC(
+                        self.model,
+                        self.Q,
+                        self.R,
+                        self.N,
+                        self.terminal,
+                        prediction=prediction,  # type: ignore[arg-type]
+                        qp_cache=cache,
+                    ),
+                )
+            return mpc.fresh()
         return MPC(
             self.dt,
             self.Q,
@@ -543,7 +559,7 @@ def grid_starts(case: Case, grid: int) -> dict[str, Array]:
     return out
 
 
-def unique_starts(starts: dict[str, Array]) -> Array:
+def unique_starts(starts: dict[str, Array]) -> NDArray[np.intp]:
     """Indices (into the slices' starts, concatenated in order) of the distinct starts: the
     shares count each start once."""
     E = np.vstack(list(starts.values()))

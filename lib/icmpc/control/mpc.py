@@ -3,6 +3,7 @@ r"""Model predictive control of the tracking error, eqs. (2.5)–(2.11) (MPC1 an
 from __future__ import annotations
 
 import contextlib
+import copy
 import ctypes
 import functools
 import hashlib
@@ -10,7 +11,7 @@ import math
 import time
 from collections.abc import MutableMapping
 from dataclasses import dataclass
-from typing import Any, Literal
+from typing import Any, Literal, Self
 
 import daqp
 import numpy as np
@@ -506,6 +507,22 @@ class _ConstrainedMPC(InPlaceViews):
 
     _unpicklable = ("_ws",)
 
+    def fresh(self) -> Self:
+        """A new controller equal to this one as built: it shares what a step only reads
+        (the matrices, the sets, the condensed QPs and a shared QP cache) and none of what
+        a step leaves behind (the DAQP workspace and its warm start, the window map, a
+        cache of its own), so its inputs are, bit for bit, those of a controller built anew
+        from the same arguments, whatever this one solved before (tested). The study's
+        closed loops take one per start instead of building it (1-5 ms each: the DARE, the
+        set-up)."""
+        new = copy.copy(self)
+        new._ws = None
+        new._forget()
+        return new
+
+    def _forget(self) -> None:
+        """Drop the state a step leaves behind besides the workspace (in a fresh copy)."""
+
     def _setup(
         self,
         who: str,
@@ -931,6 +948,11 @@ class TrackingMPC(_ConstrainedMPC):
         self._tag = h.digest()
         self._cache: MutableMapping[bytes, Any] = {} if qp_cache is None else qp_cache
         self._keys: dict[bytes, bytes] = {}  # a window's raw samples -> its cache key
+
+    def _forget(self) -> None:
+        self._keys = {}
+        if not self._shared:  # a cache of its own: the copy starts with its own
+            self._cache = {}
 
     def _terminal_rows(self) -> tuple[Array, ...]:
         return () if self._terminal is None else tuple(self._terminal)
