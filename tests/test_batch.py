@@ -20,7 +20,7 @@ from typing import Any
 
 import numpy as np
 import pytest
-from hypothesis import given, settings
+from hypothesis import example, given, settings
 from hypothesis import strategies as st
 
 import icmpc
@@ -389,6 +389,8 @@ def test_kernel_equals_the_controller(task):
         max_size=20,
     )
 )
+# a signed zero (found by hypothesis): the numba path's K x must be +0.0, as numpy's K x + 0
+@example(xs=[(-0.0, 0.0, 0.0), (0.0, -0.0, -0.0)])
 def test_kernel_property(xs):
     _check_kernel(_task("line")[3], np.array(xs, dtype=float), _kernels("line"))
 

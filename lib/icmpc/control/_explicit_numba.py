@@ -83,6 +83,8 @@ def _one(x: Any, F: Any, I: Any, U: Any, row: int) -> tuple[int, float]:
                     acc = F[base] * x[0]
                     for j in range(1, n):
                         acc = acc + F[base + j] * x[j]
+                    # + 0.0 as the numpy path's affine term (K x + 0): -0.0 becomes 0.0
+                    acc = acc + 0.0
                     U[row, i] = _clip(acc, F[f_box + 2 * i], F[f_box + 2 * i + 1])
                 return _OMEGA, 0.0
             # 4. the first candidate simplex holding x
