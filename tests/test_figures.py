@@ -404,7 +404,7 @@ def test_study_claims_follow_the_numbers():
     assert "violated a constraint from $5\\,\\%$ of the line's starts, none of them inside" in text
     assert "every MPC converged from each of those starts too" in text
     assert "MPC1 converges from more grid starts than IC on line, circle, figure eight" in text
-    assert "the same share on seed (2-D)" in text
+    assert "the same share on the 2-D problem" in text and "seed" not in text
     # the grid's times are shown, not judged (the side-by-side timing judges the claim)
     assert "Computation, as the sweep saw it.} The median MPC1 step takes" in text
     assert "do not judge the claim" in text
@@ -427,7 +427,7 @@ def test_study_claims_follow_the_numbers():
     slow = {c: {"ic": {"median_us": 50.0}, "mpc1": {"median_us": 40.0}} for c in TIMING}
     assert "takes $0.8$ times as long" in report.study_claims(_study(), slow)
     table = report.study_table(_study(), TIMING)
-    assert table.count(r"\\") == 2 + 3 * 3 + 2 and "seed (2-D) & IC" in table
+    assert table.count(r"\\") == 2 + 3 * 3 + 2 and "2-D problem & IC" in table
 
 
 def test_readme_screenshots_exist_and_are_small():
@@ -470,9 +470,13 @@ def test_the_bench_table_shows_the_worst_case_and_the_target_verdict():
         },
     ]
     tex = report.bench_table(rows)
-    lines = [ln for ln in tex.splitlines() if ln.startswith(r"\texttt")]
+    lines = tex.split("\\midrule\n", 1)[1].split("\n\\bottomrule", 1)[0].splitlines()
     assert len(lines) == 2
     fast, slow = lines
+    # the controllers in words (issue 17, item 5), not as the benchmark's case keys
+    assert fast.startswith("fast one &") and "_" not in fast
+    named = report.bench_table([{**rows[0], "case": "mpc1_N20"}])
+    assert "MPC1, $N = 20$ &" in named and "mpc1" not in named
     assert "$2.5$" in fast and "$8.8$" in fast and "$16$" in fast
     assert r"$\le 3$ met" in fast and r"$1800\times$" in fast
     assert r"$\le 15$ not met" in slow and "$35.2$" in slow

@@ -239,6 +239,8 @@ def test_prose_macros_name_values_in_words():
 
     assert report.fmt_prose("figure_eight") == r"\text{figure eight}"
     assert (
-        report.fmt_prose({"size": 2.0, "period": 40.0}) == r"\text{size} = 2,\ \text{period} = 40"
+        report.fmt_prose({"size": 2.0, "period": 40.0})
+        == r"\text{size} = 2\,\text{m},\ \text{period} = 40\,\text{s}"
     )
+    assert report.fmt_prose({"N": 10}) == r"\text{N} = 10"  # no unit, none printed
     assert report.fmt_prose([-5.0, 4.2]) == report.fmt_param([-5.0, 4.2])

@@ -332,7 +332,9 @@ TRACKING_GROUPS: tuple[tuple[str, tuple[ResultRow, ...]], ...] = (
         (
             ResultRow("state_margin", r"state margin to $X$ [m or rad]", _REFS),
             ResultRow("input_margin_v", "margin of $v$ to its bounds [m/s]", _REFS),
-            ResultRow("omega_bounds", r"bounds $[\omega_{min}, \omega_{max}]$ [rad/s]", _REFS),
+            ResultRow(
+                "omega_bounds", r"turn-rate bounds $[\omega_{min}, \omega_{max}]$ [rad/s]", _REFS
+            ),
             ResultRow("input_margin_omega", r"margin of $\omega$ to its bounds [rad/s]", _REFS),
         ),
     ),
@@ -570,6 +572,7 @@ NESTED_LABELS = {
     "speed_period": "period of the speed's sine [s]",
     "world_offset": r"world frame: starts within $\pm$ this pose offset [m, m, rad]",
     "world_omega_max": r"world frame: turn-rate bound $|\omega|$ [rad/s]",
+    "seed": "random seed of the uniform starts",
 }
 #: what a mapping-valued parameter is, as the prefix of its entries' labels
 NESTED_PARENTS = {
@@ -645,14 +648,21 @@ def _param_value(v: Any) -> str:
     return "$" + fmt_param(v).replace(r",\ ", r",\allowbreak\ ") + "$"
 
 
+#: units of a reference's settings, printed after their values in the text
+PROSE_UNITS = {"radius": "m", "speed": "m/s", "size": "m", "period": "s", "wavelength": "m"}
+
+
 def fmt_prose(v: Any) -> str:
     """A parameter value for the text (the ``\\Param...`` macros): a name in words
-    (``figure_eight`` -> figure eight), a mapping as its entries in words."""
+    (``figure_eight`` -> figure eight), a mapping as its entries in words, each with its
+    unit (:data:`PROSE_UNITS`) where it has one."""
     if isinstance(v, str):
         return rf"\text{{{v.replace('_', ' ')}}}"
     if isinstance(v, dict):
         return r",\ ".join(
-            rf"\text{{{str(k).replace('_', ' ')}}} = {fmt_param(x)}" for k, x in v.items()
+            rf"\text{{{str(k).replace('_', ' ')}}} = {fmt_param(x)}"
+            + (rf"\,\text{{{PROSE_UNITS[str(k)]}}}" if str(k) in PROSE_UNITS else "")
+            for k, x in v.items()
         )
     return fmt_param(v)
 
@@ -745,7 +755,7 @@ STUDY_CASES = {
     "line": "line",
     "circle": "circle",
     "figure_eight": "figure eight",
-    "seed": "seed (2-D)",
+    "seed": "2-D problem",
 }
 STUDY_CTRLS = {
     "ic": "IC",
@@ -913,7 +923,7 @@ def study_claims(study: dict[str, Any], timing: dict[str, Any]) -> str:
             if more
             else ""
         )
-        + ("; the same share on " + ", ".join(STUDY_CASES[c] for c in same) if same else "")
+        + ("; the same share on the " + ", the ".join(STUDY_CASES[c] for c in same) if same else "")
         + ". The MPC's feasible set is the nominal $C_N$ of its prediction model (members of "
         "the IC's model family, one per step of the horizon for MPC2), larger than the IC's "
         "robust, inner-approximated $C_N$."
@@ -1957,8 +1967,8 @@ def write_generated(root: str | Path = ".") -> list[Path]:
             r" & improved IC ($N=10$) & MPC1 ($N=20$) \\",
             r"\midrule",
             rf"tracking cost (same weights) & ${fmt(orig['ic']['tracking_cost'])}$ & ${fmt(orig['mpc']['tracking_cost'])}$ \\",
-            rf"final error & ${fmt(orig['ic']['final_error'])}$ & ${fmt(orig['mpc']['final_error'])}$ \\",
-            rf"max.\ $|\omega|$ & ${fmt(orig['ic']['max_abs_omega'])}$ & ${fmt(orig['mpc']['max_abs_omega'])}$ \\",
+            rf"final error $\|(y, \theta)_K\|$ & ${fmt(orig['ic']['final_error'])}$ & ${fmt(orig['mpc']['final_error'])}$ \\",
+            rf"max.\ $|\omega|$ [rad/s] & ${fmt(orig['ic']['max_abs_omega'])}$ & ${fmt(orig['mpc']['max_abs_omega'])}$ \\",
             rf"median time per step [\textmu s] & ${fmt(float(times['IcImproved']['median_us']))}$ & ${fmt(float(times['MpcOne']['median_us']))}$ \\",
             r"\bottomrule",
             r"\end{tabular}",
@@ -1989,6 +1999,29 @@ def write_generated(root: str | Path = ".") -> list[Path]:
     return files
 
 
+#: the benchmark's cases (``benchmarks/results/control.json``'s ``case``) in words, for the
+#: report's benchmark table; a case not listed is printed with its underscores as spaces
+BENCH_NAMES = {
+    "ic_nominal": "nominal IC (LP)",
+    "explicit_ic_nominal": "nominal IC, explicit",
+    "tracking_ic_lp_3d": "tracking IC (LP), circle",
+    "explicit_ic_tracking_3d": "tracking IC, explicit, circle",
+    "tracking_mpc1_3d": "MPC1 on the robot-frame error, circle",
+    "tube_mpc_3d": "tube MPC, circle",
+    "robust_constraint_mpc_3d": "robust-constraint MPC, circle",
+    "ic_robust": "robust IC (LP)",
+    "vertex_control": "vertex control",
+    "minkowski_control": "Minkowski-function control",
+    "improved_ic_lifted_N10": "improved IC, lifted, $N = 10$",
+    "improved_ic_minkowski_N10": "improved IC, Minkowski, $N = 10$",
+    "mpc2_N10": "MPC2, $N = 10$",
+    "mpc1_N20": "MPC1, $N = 20$",
+    "mpc2_N20": "MPC2, $N = 20$",
+    "mpc2_N50": "MPC2, $N = 50$",
+    "linear_mpc_robot_N20": "linear MPC on the robot-frame error, line, $N = 20$",
+}
+
+
 def bench_table(rows: list[dict[str, Any]]) -> str:
     """The controller benchmark as a LaTeX table (``benchmarks/results/control.json``'s
     rows): per icmpc row the median, p99 and max time per step, its target with "met" or
@@ -1998,7 +2031,7 @@ def bench_table(rows: list[dict[str, Any]]) -> str:
         if r.get("method") != "icmpc":
             continue
         ratios = r.get("ratio", {})
-        case_tex = str(r["case"]).replace("_", "\\_")
+        case_tex = BENCH_NAMES.get(str(r["case"]), str(r["case"]).replace("_", " "))
         med = float(r["median_us"])
         target = r.get("target_us")
         tgt = (
@@ -2007,7 +2040,7 @@ def bench_table(rows: list[dict[str, Any]]) -> str:
             else f"$\\le {fmt(float(target))}$ " + ("met" if med <= float(target) else "not met")
         )
         cells = [
-            f"\\texttt{{{case_tex}}}",
+            case_tex,
             f"${fmt(med)}$",
             f"${fmt(float(r['p99_us']))}$",
             f"${fmt(float(r['max_us']))}$",
@@ -2020,14 +2053,14 @@ def bench_table(rows: list[dict[str, Any]]) -> str:
         out.append(" & ".join(cells) + r" \\")
     return "\n".join(
         [
-            r"\begin{tabular}{lrrrlrr}",
+            r"\begin{tabularx}{\linewidth}{@{}>{\raggedright\arraybackslash}Xrrrlrr@{}}",
             r"\toprule",
             r"controller & median & p99 & max & target & vs cvxpy & vs cvxpy \\",
             r" & [\textmu s] & [\textmu s] & [\textmu s] & [\textmu s] & rebuild & param. \\",
             r"\midrule",
             *out,
             r"\bottomrule",
-            r"\end{tabular}",
+            r"\end{tabularx}",
         ]
     )
 
