@@ -243,3 +243,11 @@ def test_tracking_table_of_this_checkout_matches_its_metrics():
         label = next(k for k in rows if k.startswith(rf"remainder bound $\bar w_{i + 1}$"))
         for ref, cell in zip(report.TRACKING_REFS, rows[label], strict=True):
             assert _close(_value(cell), m[ref]["w_max"][i], "w_max")
+
+
+def test_a_task_that_leaves_a_controller_out_says_so_in_its_caption():
+    assert report.left_out({"skipped": {}}) == "" and report.left_out({}) == ""
+    one = report.left_out({"skipped": {"tube": "its QP has 24172 rows"}})
+    assert one.startswith("; the tube MPC is left out") and "dagger" not in one
+    two = report.left_out({"skipped": {"tube": "r", "mpc2": "r"}})
+    assert "the tube MPC and the MPC2 are left out" in two

@@ -768,6 +768,22 @@ STUDY_CTRLS = {
 GUARANTEED_CTRLS = ("ic", "rcmpc", "tube")
 
 
+def left_out(task: Mapping[str, Any]) -> str:
+    """For a figure's caption: the controllers a study task leaves out (its ``skipped``
+    entries), as "; the tube MPC is left out of this task (Section 8.4)", or nothing."""
+    names = [
+        STUDY_CTRLS.get(k, k).replace(r"$^\dagger$", "") for k in task.get("skipped", {}) or {}
+    ]
+    if not names:
+        return ""
+    return (
+        "; the "
+        + " and the ".join(names)
+        + (" is" if len(names) == 1 else " are")
+        + r" left out of this task (Section~\ref{sec:equalguarantees})"
+    )
+
+
 def _pct(x: float) -> str:
     return rf"{fmt(100 * float(x))}\,\%"
 
@@ -1955,6 +1971,11 @@ def write_generated(root: str | Path = ".") -> list[Path]:
         files.append(p)
     macros.append(rf"\newcommand{{\StudyN}}{{{cmp_['N']}}}")
     macros.append(rf"\newcommand{{\StudyGrid}}{{{cmp_['grid']}}}")
+    for case in STUDY_CASES:  # \StudyLeftOut<Task>: the controllers a task leaves out, in words
+        macros.append(
+            rf"\newcommand{{\{_macro_name('study', 'left', 'out', case)}}}"
+            rf"{{{left_out(cmp_['study'].get(case, {}))}}}"
+        )
     cq = checked("comparison", section_params(base)["comparison"])
     macros.append(rf"\newcommand{{\StudyTimingStates}}{{{cq['timing_states']}}}")
     macros.append(rf"\newcommand{{\StudyBatchStarts}}{{\num{{{cq['batch_starts']}}}}}")
