@@ -520,7 +520,7 @@ def study_runs(
     """The study's closed loops from one common start: the full error norm (log scale) and
     each applied input with its bounds, one line per controller."""
     m = len(input_names)
-    fig, axs = plt.subplots(1, 1 + m, figsize=(FULL_WIDTH, 2.3))
+    fig, axs = plt.subplots(1, 1 + m, figsize=(FULL_WIDTH, 2.6))
     styles = ("-", (0, (4, 1.5)), (0, (1, 1)), (0, (6, 1.5, 1, 1.5)), (0, (2, 2)))
     colors = ("C0", "C3", "C4", "C2", "C1")
     for k, (ctrl, tr) in enumerate(runs.items()):
@@ -530,9 +530,10 @@ def study_runs(
         axs[0].semilogy(tr.t, e, color=col, ls=ls, label=labels[ctrl])
         for i in range(m):
             axs[1 + i].step(tr.t[:-1], tr.u[:, -m + i], where="post", color=col, ls=ls)
-    axs[0].set_ylabel(r"$\|e\|$")
+    axs[0].set_ylabel(r"$\|e\|$ (m and rad mixed)")
     axs[0].set_xlabel("time [s]")
-    axs[0].legend(loc="upper right")
+    # below the panels, off the data (on the left panel it hid the curves and the label)
+    fig.legend(loc="outside lower center", ncol=min(len(runs), 3))
     lo, hi = input_bounds
     for i in range(m):
         _bounds(axs[1 + i], float(lo[i]), float(hi[i]), "bounds" if i == 0 else None)
@@ -569,8 +570,8 @@ def sets_3d(
 ) -> Figure:
     """Three-dimensional sets, one panel per entry of ``panels`` (its title: its key): the
     box X as edges, C_N and Omega as translucent polyhedra (each facet a polygon of its
-    vertices, :func:`_facet_polygons`); each panel's axes span its X (ticks at its bounds
-    and 0; the labels say which error is which: e1 along-track, e2 lateral, e3 heading)."""
+    vertices, :func:`_facet_polygons`); each panel's axes span its X (ticks at half its bounds
+    and 0, clear of the corners where two axes end; the labels say which error is which: e1 along-track, e2 lateral, e3 heading)."""
     from mpl_toolkits.mplot3d.art3d import Poly3DCollection  # type: ignore[import-untyped]
 
     styles = {"X": ("0.25", 0.0), "C_N": ("C0", 0.16), "Omega": ("C2", 0.6)}
@@ -606,7 +607,8 @@ def sets_3d(
         if box is not None:
             lo, hi = box.vertices.min(axis=0), box.vertices.max(axis=0)
             for k, axis in enumerate((ax.xaxis, ax.yaxis, ax.zaxis)):
-                axis.set_ticks([lo[k], 0.0, hi[k]])
+                # ticks inside the bounds: at the box's corners two axes' end labels met
+                axis.set_ticks([lo[k] / 2, 0.0, hi[k] / 2])
                 axis.set_major_formatter(matplotlib.ticker.FormatStrFormatter("%g"))
             ax.set_xlim(lo[0], hi[0])
             ax.set_ylim(lo[1], hi[1])

@@ -95,7 +95,7 @@ LABELS = {
 #: set of u = K e, has too many facets: the figure eight's ~250 give ~21,000 rows at N = 20,
 #: about half a second per LP on this machine); the study says so with the sizes
 TUBE_MAX_ROWS = 8000
-CASE_TITLES = {**TITLES, "seed": "the seed's 2-D problem (straight line, fixed speed)"}
+CASE_TITLES = {**TITLES, "seed": "the original's 2-D problem (straight line, fixed speed)"}
 SLICE_AXES = {
     "e1e2": ("$e_1$ along-track [m]", "$e_2$ lateral [m]"),
     "e2e3": ("$e_2$ lateral [m]", "$e_3$ heading [rad]"),

@@ -22,7 +22,7 @@ def validate(p: dict[str, Any]) -> dict[str, Any]:
 
 
 PREDICTION = "frozen"
-TITLE = "MPC1 (model frozen at the reference point)"
+TITLE = "MPC1 (frozen prediction)"
 
 
 def reference(q: dict[str, Any]) -> Reference:

@@ -79,7 +79,7 @@ def write(
         q["Q"],
         q["R"],
         out_dir,
-        "Robust IC (Section 1.3)",
+        "Robust IC (polytopic model)",
         model,
         speed=speed,
     )
