@@ -303,6 +303,15 @@ def _hull2d(points: Array, tol: float = GEOM_TOL) -> Array:
     # merge points closer than eps (the first of each cluster stays)
     pts = points[_first_of_clusters(points, eps)]
     P = pts[np.lexsort((pts[:, 1], pts[:, 0]))]
+    # points whose x agree to eps (a run of consecutive gaps <= eps) are one column, ordered
+    # by y: sorted by x alone, three points of a near-vertical edge whose x differ in the
+    # last bits came out of order, and the chain dropped the edge's end vertex as collinear
+    # with two points beside it (the support-LP projection lost a vertex of a 9-D set's
+    # shadow); with distinct x, or equal x, the order is the lexicographic one as before
+    column = np.diff(P[:, 0]) <= eps
+    if column.any():
+        run = np.concatenate([[0], np.cumsum(~column)])
+        P = P[np.lexsort((P[:, 1], run))]
 
     def chain(pts: Array) -> list[Array]:
         out: list[Array] = []
