@@ -120,6 +120,12 @@ def _make(name: str) -> object:
         C = Polytope.from_vertices(0.8 * np.vstack([np.eye(3), -np.eye(3)]))
         O = Polytope.from_box([-0.2, -0.3, -0.1], [0.2, 0.3, 0.1])
         return figures.sets_3d({t: {"X": X, "C_N": C, "Omega": O} for t in ("a", "b", "c")})
+    if name == "timing":  # the side-by-side compute times, one panel per task
+        rng = np.random.default_rng(2)
+        times = {k: rng.lognormal(np.log(m), 0.4, 600) for k, m in (("ic", 20.0), ("mpc1", 30.0))}
+        return figures.timing_cdf(
+            {t: times for t in ("line", "circle", "figure eight")}, {"ic": "IC", "mpc1": "MPC1"}
+        )
     raise KeyError(name)
 
 
@@ -508,3 +514,23 @@ def test_sets_3d_draws_each_facet_as_a_convex_polygon_on_its_plane():
     colls = [c for ax in fig.axes for c in ax.collections if isinstance(c, Poly3DCollection)]
     assert len(colls) == 3
     assert [ax.get_title() for ax in fig.axes] == ["a", "b"]
+
+
+def test_timing_cdf_is_each_controllers_empirical_distribution():
+    """One step curve per controller and panel: it rises by 1/n at each of the n times, in
+    sorted order, and ends at 1 at the slowest call; its median is the sample median."""
+    t = {"ic": [5.0, 1.0, 3.0, 2.0], "mpc1": [10.0, 30.0, 20.0]}
+    fig = figures.timing_cdf({"a": t, "b": {"ic": [7.0]}}, {"ic": "IC", "mpc1": "MPC1"})
+    ax_a, ax_b = fig.axes[:2]
+    assert ax_a.get_xscale() == "log" and ax_a.get_title() == "a"
+    steps = [ln for ln in ax_a.get_lines() if ln.get_label() in ("IC", "MPC1")]
+    assert [ln.get_label() for ln in steps] == ["IC", "MPC1"]
+    x, y = steps[0].get_data()
+    np.testing.assert_array_equal(x, [1.0, 2.0, 3.0, 5.0])
+    np.testing.assert_allclose(y, [0.25, 0.5, 0.75, 1.0])
+    x, y = steps[1].get_data()
+    np.testing.assert_array_equal(x, [10.0, 20.0, 30.0])
+    assert y[-1] == 1.0 and x[np.argmax(np.asarray(y) >= 0.5)] == 20.0
+    assert len([ln for ln in ax_b.get_lines() if ln.get_label() == "IC"]) == 1
+    labels = [t.get_text() for t in fig.legends[0].get_texts()]
+    assert labels == ["IC", "MPC1"]  # one entry per controller, below the panels

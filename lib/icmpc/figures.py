@@ -544,6 +544,51 @@ def study_runs(
     return fig
 
 
+def timing_cdf(
+    panels: Mapping[str, Mapping[str, Sequence[float]]],
+    labels: Mapping[str, str],
+) -> Figure:
+    r"""Compute time per call as distributions: one panel per task (its title: its key),
+    one empirical CDF per controller (the share of its calls that took at most t, against t
+    [us] on a log scale), in the study's colour and line style per controller
+    (:func:`study_runs`); a controller's curve ends at 1 at its slowest call, and its
+    median is where the curve crosses 1/2 (the dotted line)."""
+    fig, axs = plt.subplots(1, max(1, len(panels)), figsize=(FULL_WIDTH, 2.5), sharey=True)
+    axs = np.atleast_1d(axs)
+    styles = ("-", (0, (4, 1.5)), (0, (1, 1)), (0, (6, 1.5, 1, 1.5)), (0, (2, 2)), "-")
+    colors = ("C0", "C3", "C4", "C2", "C1", "C5")
+    order = list(labels)
+    for ax, (title, times) in zip(axs, panels.items(), strict=False):
+        for key, t in times.items():
+            v = np.sort(np.asarray(t, dtype=float))
+            if v.size == 0:
+                continue
+            j = order.index(key) if key in order else len(order)
+            share = np.arange(1, v.size + 1) / v.size
+            ax.step(
+                v,
+                share,
+                where="post",
+                color=colors[j % len(colors)],
+                ls=styles[j % len(styles)],
+                label=labels.get(key, key),
+            )
+        ax.set_xscale("log")
+        ax.axhline(0.5, color="0.6", lw=0.6, ls=":")
+        ax.set_xlabel(r"time per call $t$ [$\mu$s]")
+        ax.set_title(title, fontsize=9)
+    axs[0].set_ylabel(r"share of calls $\leq t$")
+    axs[0].set_ylim(0, 1.02)
+    handles, labs = [], []
+    for ax in axs:  # one legend entry per controller, below the panels
+        for h, lab in zip(*ax.get_legend_handles_labels(), strict=True):
+            if lab not in labs:
+                handles.append(h)
+                labs.append(lab)
+    fig.legend(handles, labs, loc="outside lower center", ncol=min(len(labs), 3))
+    return fig
+
+
 def _facet_polygons(P: Polytope, tol: float = 1e-7) -> list[np.ndarray]:
     """The facets of a 3-D polytope as polygons: for each row of its minimal form, the
     vertices on that plane (within ``tol`` times the set's scale), ordered by their angle

@@ -702,7 +702,8 @@ def time_controllers(
     ``control``, wrapper included). A state a controller refuses (outside its feasible set:
     the tube MPC's is smaller than C_N) is counted, not timed. Returns, per controller, the
     implementation (:data:`IMPLEMENTATIONS`), the number of timed calls and of refused
-    states, and the median, p99 and max [us]; and under ``"ratios"`` each IC's median over
+    states, the median, p99 and max [us] and every timed call's time (``"times_us"``); and
+    under ``"ratios"`` each IC's median over
     each MPC's (``"ic/mpc1"``, ``"eic/tube"``, ...) with a 95 % bootstrap interval."""
     import time as _time
 
@@ -755,6 +756,8 @@ def time_controllers(
             "states": len(states),
             "refused_states": len(refused[k]),
             **_spread_us(np.asarray(times[k], dtype=float)),
+            # every timed call [us] (the report's distribution figure), in the order timed
+            "times_us": [round(t * 1e6, 3) for t in times[k]],
         }
     return out
 

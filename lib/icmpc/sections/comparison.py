@@ -830,6 +830,19 @@ def write(
         orig_runs["ic"], orig_runs["mpc"], orig_errs["ic"], orig_errs["mpc"], u_max=q["u_max"]
     )
     files += figures.save(fig, fig_dir, "ic_vs_mpc", NOTEBOOK)
+    # the side-by-side compute times as distributions (the report's timing figure)
+    panels = {
+        CASE_TITLES[c.name]: {
+            k: v["times_us"]
+            for k, v in timing[c.name]["side_by_side"].items()
+            if isinstance(v, dict) and "times_us" in v
+        }
+        for c in cs
+        if "side_by_side" in timing.get(c.name, {})
+    }
+    if panels:
+        fig = figures.timing_cdf(panels, {"eic": "explicit IC", **LABELS, "ic": "IC (LP)"})
+        files += figures.save(fig, fig_dir, "timing", NOTEBOOK)
     o = q["original"]
     files.append(
         record_comparison(
