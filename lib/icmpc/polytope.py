@@ -137,6 +137,12 @@ def _normalize(F: Array, g: Array) -> tuple[Array, Array, bool]:
     rounding are cleaned where they are computed, relative to the data they come from). A row
     whose normalized offset overflows is a halfspace beyond the float range: dropped when its
     offset is positive (it holds everywhere), infeasible when negative."""
+    Fn, gn, infeasible, _ = _normalize_mask(F, g)
+    return Fn, gn, infeasible
+
+
+def _normalize_mask(F: Array, g: Array) -> tuple[Array, Array, bool, NDArray[np.bool_]]:
+    """:func:`_normalize`, and the mask of the rows of (F, g) that it keeps."""
     mx = np.max(np.abs(F), axis=1) if F.shape[0] else np.zeros(0)
     zero = mx == 0.0
     gscale = float(np.max(np.abs(g))) if g.size else 0.0
@@ -151,8 +157,9 @@ def _normalize(F: Array, g: Array) -> tuple[Array, Array, bool]:
         infeasible = infeasible or bool(np.any(gn == -np.inf))
         fin = np.isfinite(gn)
         Fn, gn = Fn[fin], gn[fin]
+        keep[np.flatnonzero(keep)[~fin]] = False
     # "+ 0.0" turns -0.0 into 0.0, so that results print (and serialize) identically
-    return Fn + 0.0, gn + 0.0, infeasible
+    return Fn + 0.0, gn + 0.0, infeasible, keep
 
 
 def _dedupe(
@@ -1315,9 +1322,15 @@ class Polytope:
         support LPs (Lassez & Lassez, 1992): grow an inner hull by maximising each of its
         facet normals over the set until no facet moves; cost grows with the facets of the
         *projection*, not of the set, so it suits lifted sets such as (1.17).
-        ``method="fm"``: Fourier–Motzkin elimination with redundancy removal after each
-        step (also for unbounded sets). ``"auto"``: ``"vertex"`` up to 6 dimensions,
-        ``"lp"`` above; an unbounded set always goes to ``"fm"``.
+        ``method="fm"``: Fourier–Motzkin elimination (also for unbounded sets): while more
+        than 4 coordinates remain, the rows are pruned by the exact combination-history rules
+        (Kohler's and Chernikov's) and reduced by LPs, below by the hull after each step;
+        the issue-20 example (a box in R^10 with :math:`|\sum x| \le 1`, onto 2
+        coordinates) takes about 0.01 s. Its growth stays exponential in general: a step that
+        would form more than 20,000 rows stops with a :class:`~icmpc.errors.SolverError`.
+        ``"auto"``: ``"vertex"`` up to 6 dimensions, ``"lp"`` above, so a bounded set never
+        goes to Fourier–Motzkin; an unbounded set always does (the other two need vertices or
+        a bounded support).
 
         Robustness: when qhull fails on the vertex route (nearly degenerate sets, its "wide
         merge"), it is retried joggled, and then the projection is computed by support LPs;
@@ -1852,51 +1865,65 @@ def _project_by_lps(P: Polytope, keep: list[int], tol: float = 1e-7) -> Polytope
             return back(Fi, gi, Vi)
 
 
+#: Fourier–Motzkin removes the redundant rows of a step's result with the hull (qhull) while
+#: at most this many coordinates remain; above, it keeps the rows that the combination-history
+#: rules (Kohler's and Chernikov's) keep, and removes the rest by LPs at the end
+_FM_HULL_DIM = 4
+#: above :data:`_FM_HULL_DIM`, the rows that the history rules keep are reduced by LPs (and
+#: the histories restarted) when there are more than this many
+_FM_LP_ROWS = 1000
+#: an elimination step above :data:`_FM_HULL_DIM` that would form more rows than this stops
+#: with a :class:`~icmpc.errors.SolverError` (Fourier–Motzkin's growth is exponential)
+_FM_MAX_ROWS = 20_000
+
+
 def _fourier_motzkin(P: Polytope, keep: list[int]) -> Polytope:
-    """Fourier–Motzkin elimination of the coordinates not in ``keep``.
+    r"""Fourier–Motzkin elimination of the coordinates not in ``keep``; minimal form.
 
     A combined row whose entries cancel to rounding (relative to the two rows it comes from)
-    is cleaned to exact zeros, so that it cannot become a spurious facet; redundant rows are
-    removed after each step by the hull (bounded sets) or by one LP per row."""
+    is cleaned to exact zeros, so that it cannot become a spurious facet.
+
+    Redundancy. While more than :data:`_FM_HULL_DIM` coordinates remain after a step, each
+    row carries its history, the set of input rows it is a positive combination of, and two
+    exact rules drop rows without an LP (Chernikov 1965; Kohler 1967; Imbert 1990): after
+    :math:`k` eliminations a row combining more than :math:`k + 1` input rows is redundant,
+    and so is a row whose history strictly contains another row's (one of two rows with the
+    same history is dropped: they are the same inequality). The rows these rules keep are
+    the extreme rays of the projection cone, a superset of the facets; they are reduced by
+    one LP per row (:func:`_lp_nonredundant`, after dropping duplicate and dominated parallel
+    rows) at the end, or as soon as there are more than :data:`_FM_LP_ROWS` of them (then the
+    histories restart from the reduced rows: the rules hold only for histories over a fixed
+    input system, none of whose extreme rays was dropped). From :data:`_FM_HULL_DIM`
+    coordinates down, each step's result is made minimal by the hull (bounded sets) or by
+    one LP per row, as before; a set of at most ``_FM_HULL_DIM + 1`` dimensions never takes
+    the history route."""
     F, g, infeasible = P._normalized
     if infeasible:
         raise EmptySetError(f"project needs a nonempty polytope; {P!r} is empty")
     cols = list(range(P.dim))
+    H: NDArray[np.bool_] | None = None  # the histories, while the rules are in use
+    done = 0  # eliminations since the histories (re)started
+    reduced = True  # whether the rows are free of redundancy (no rule step since the last LPs)
     for j in [c for c in range(P.dim) if c not in keep]:
         k = cols.index(j)
-        a = F[:, k]
-        pos, neg, zer = a > 1e-12, a < -1e-12, np.abs(a) <= 1e-12
-        rows = [F[zer]]
-        offs = [g[zer]]
-        if pos.any() and neg.any():
-            Fp, gp = F[pos] / a[pos, None], g[pos] / a[pos]
-            Fn, gn = F[neg] / -a[neg, None], g[neg] / -a[neg]
-            comb = (Fp[:, None, :] + Fn[None, :, :]).reshape(-1, F.shape[1])
-            size = (np.abs(Fp)[:, None, :] + np.abs(Fn)[None, :, :]).reshape(-1, F.shape[1])
-            comb[np.abs(comb) <= 1e-13 * np.max(size, axis=1, keepdims=True)] = 0.0
-            rows.append(comb)
-            offs.append((gp[:, None] + gn[None, :]).reshape(-1))
-        F = np.delete(np.vstack(rows), k, axis=1)
-        g = np.concatenate(offs)
-        cols.pop(k)
-        F, g, infeasible = _normalize(F, g)
-        if infeasible:
-            raise EmptySetError("Fourier–Motzkin found the polytope empty")
-        if F.shape[0] == 0:
-            raise UnboundedSetError(
-                f"the projection of {P!r} onto dims {keep} is the whole space; it has no H-representation"
-            )
-        F, g = _dedupe(F, g)
-        Q = Polytope(F, g)
-        if Q.is_bounded:
-            try:
-                Q = Q.minimal()
-            except SolverError:  # qhull gave up: exact redundancy removal by LPs instead
-                Q = Polytope(*_lp_nonredundant(F, g))
+        if len(cols) - 1 > _FM_HULL_DIM:
+            if H is None:
+                F, g = _fm_dedupe(F, g)
+                H, done = np.eye(F.shape[0], dtype=bool), 0
+            done += 1
+            F, g, H = _fm_rule_step(P, keep, F, g, H, k, done)
+            reduced = False
+            if F.shape[0] > _FM_LP_ROWS:
+                F, g = _lp_reduce(F, g)
+                H, reduced = None, True
         else:
-            Q = Polytope(*_lp_nonredundant(F, g))
-        F, g = Q._normalized[0], Q._normalized[1]
+            F, g = _fm_hull_step(P, keep, F, g, k)
+            H, reduced = None, True
+        cols.pop(k)
     order = [cols.index(c) for c in keep]
+    if not reduced:  # more than _FM_HULL_DIM coordinates kept: minimal by LPs, not by a hull
+        F, g = _lp_reduce(F, g)
+        return Polytope(F[:, order], g)
     R = Polytope(F[:, order], g)
     try:
         return R.minimal()
@@ -1904,3 +1931,162 @@ def _fourier_motzkin(P: Polytope, keep: list[int]) -> Polytope:
         if R.is_bounded:
             return _project_by_lps(R, list(range(len(keep))))
         raise
+
+
+def _fm_hull_step(P: Polytope, keep: list[int], F: Array, g: Array, k: int) -> tuple[Array, Array]:
+    """One elimination step with its result made minimal by the hull (bounded) or LPs."""
+    a = F[:, k]
+    pos, neg, zer = a > 1e-12, a < -1e-12, np.abs(a) <= 1e-12
+    rows = [F[zer]]
+    offs = [g[zer]]
+    if pos.any() and neg.any():
+        Fp, gp = F[pos] / a[pos, None], g[pos] / a[pos]
+        Fn, gn = F[neg] / -a[neg, None], g[neg] / -a[neg]
+        comb = (Fp[:, None, :] + Fn[None, :, :]).reshape(-1, F.shape[1])
+        size = (np.abs(Fp)[:, None, :] + np.abs(Fn)[None, :, :]).reshape(-1, F.shape[1])
+        comb[np.abs(comb) <= 1e-13 * np.max(size, axis=1, keepdims=True)] = 0.0
+        rows.append(comb)
+        offs.append((gp[:, None] + gn[None, :]).reshape(-1))
+    F = np.delete(np.vstack(rows), k, axis=1)
+    g = np.concatenate(offs)
+    F, g, infeasible = _normalize(F, g)
+    _fm_check(P, keep, F, infeasible)
+    F, g = _fm_dedupe(F, g)
+    Q = Polytope(F, g)
+    if Q.is_bounded:
+        try:
+            Q = Q.minimal()
+        except SolverError:  # qhull gave up: exact redundancy removal by LPs instead
+            Q = Polytope(*_lp_nonredundant(F, g))
+    else:
+        Q = Polytope(*_lp_nonredundant(F, g))
+    return Q._normalized[0], Q._normalized[1]
+
+
+def _fm_dedupe(F: Array, g: Array) -> tuple[Array, Array]:
+    """:func:`_dedupe` with offsets relative to their median size, not their largest: a
+    combination whose normal nearly cancels has a huge normalized offset (a far, harmless
+    row), and offsets relative to it would merge parallel rows of the set that are far apart
+    (a smaller length only makes the test stricter)."""
+    a = np.abs(g)
+    med = float(np.median(a)) if a.size else 0.0
+    L = med if med > 0 else float(np.max(a)) if a.size else 1.0
+    return _dedupe(F, g, length=L if L > 0 else 1.0)
+
+
+def _fm_check(P: Polytope, keep: list[int], F: Array, infeasible: bool) -> None:
+    """The errors of an elimination step: an infeasible row, or no row left."""
+    if infeasible:
+        raise EmptySetError("Fourier–Motzkin found the polytope empty")
+    if F.shape[0] == 0:
+        raise UnboundedSetError(
+            f"the projection of {P!r} onto dims {keep} is the whole space; it has no H-representation"
+        )
+
+
+def _fm_rule_step(
+    P: Polytope,
+    keep: list[int],
+    F: Array,
+    g: Array,
+    H: NDArray[np.bool_],
+    k: int,
+    done: int,
+) -> tuple[Array, Array, NDArray[np.bool_]]:
+    """One elimination step of column ``k`` keeping only the rows that the history rules
+    allow after ``done`` eliminations (see :func:`_fourier_motzkin`); ``H`` the histories."""
+    a = F[:, k]
+    pos, neg, zer = a > 1e-12, a < -1e-12, np.abs(a) <= 1e-12
+    rows, offs, hists = [F[zer]], [g[zer]], [H[zer]]
+    if pos.any() and neg.any():
+        Fp, gp = F[pos] / a[pos, None], g[pos] / a[pos]
+        Fn, gn = F[neg] / -a[neg, None], g[neg] / -a[neg]
+        Hp, Hn = H[pos], H[neg]
+        ip, jn = _kohler_pairs(Hp, Hn, done + 1)
+        formed = len(ip) + int(np.sum(zer))
+        if formed > _FM_MAX_ROWS:
+            raise SolverError(
+                f"project(method='fm'): eliminating a coordinate of {P!r} ({F.shape[1]} left) "
+                f"would form {formed} rows, more than {_FM_MAX_ROWS} (Fourier–Motzkin grows "
+                "exponentially); for a bounded set use method='lp' or 'auto'"
+            )
+        comb = Fp[ip] + Fn[jn]
+        size = np.abs(Fp[ip]) + np.abs(Fn[jn])
+        comb[np.abs(comb) <= 1e-13 * np.max(size, axis=1, keepdims=True)] = 0.0
+        rows.append(comb)
+        offs.append(gp[ip] + gn[jn])
+        hists.append(Hp[ip] | Hn[jn])
+    F = np.delete(np.vstack(rows), k, axis=1)
+    g = np.concatenate(offs)
+    H = np.vstack(hists)
+    F, g, infeasible, kept = _normalize_mask(F, g)
+    _fm_check(P, keep, F, infeasible)
+    H = H[kept]
+    mask = _chernikov(H)
+    return F[mask], g[mask], H[mask]
+
+
+def _block_rows(cols: int) -> int:
+    """Rows of a block of a (rows x cols) float64 product and its temporaries (4 arrays)
+    within :data:`MEMORY_LIMIT`."""
+    return int(max(1, MEMORY_LIMIT // (32 * max(cols, 1))))
+
+
+def _kohler_pairs(
+    Hp: NDArray[np.bool_], Hn: NDArray[np.bool_], limit: int
+) -> tuple[NDArray[np.intp], NDArray[np.intp]]:
+    r"""The pairs (i, j), in row-major order, whose joined history has at most ``limit`` input
+    rows (Kohler's rule): :math:`|H_i| + |H_j| - |H_i \cap H_j| \le` ``limit``."""
+    A, B = Hp.astype(float), Hn.astype(float)
+    sa, sb = A.sum(axis=1), B.sum(axis=1)
+    out_i: list[NDArray[np.intp]] = []
+    out_j: list[NDArray[np.intp]] = []
+    step = _block_rows(len(B))
+    for i0 in range(0, len(A), step):
+        union = sa[i0 : i0 + step, None] + sb[None, :] - A[i0 : i0 + step] @ B.T
+        ii, jj = np.nonzero(union <= limit + 0.5)
+        out_i.append(ii + i0)
+        out_j.append(jj)
+    return np.concatenate(out_i), np.concatenate(out_j)
+
+
+def _chernikov(H: NDArray[np.bool_]) -> NDArray[np.bool_]:
+    """Mask of the rows to keep by Chernikov's rule: a row whose history strictly contains
+    another row's is dropped, and of rows with the same history the first is kept."""
+    A = H.astype(float)
+    s = A.sum(axis=1)
+    m = len(A)
+    idx = np.arange(m)
+    drop = np.zeros(m, dtype=bool)
+    step = _block_rows(m)
+    for i0 in range(0, m, step):
+        inter = A[i0 : i0 + step] @ A.T  # |H_i and H_j|
+        si = s[i0 : i0 + step, None]
+        sub = np.abs(inter - s[None, :]) < 0.5  # H_j inside H_i
+        earlier = idx[None, :] < idx[i0 : i0 + step, None]
+        drop[i0 : i0 + step] = np.any(
+            sub & ((s[None, :] < si - 0.5) | ((np.abs(s[None, :] - si) < 0.5) & earlier)), axis=1
+        )
+    return ~drop
+
+
+def _drop_dominated(F: Array, g: Array) -> tuple[Array, Array]:
+    """Of rows of normalized (F, g) with the same normal (to 1e-12), keep the one with the
+    smallest offset (the first of equal ones); the rows keep their order."""
+    if F.shape[0] <= 1:
+        return F, g
+    _, inv = np.unique(np.round(F * 1e12), axis=0, return_inverse=True)
+    inv = np.asarray(inv).reshape(-1)
+    order = np.lexsort((np.arange(len(g)), g, inv))
+    ginv = inv[order]
+    first = order[np.concatenate([[True], ginv[1:] != ginv[:-1]])]
+    mask = np.zeros(len(g), dtype=bool)
+    mask[first] = True
+    return F[mask], g[mask]
+
+
+def _lp_reduce(F: Array, g: Array) -> tuple[Array, Array]:
+    """The nonredundant rows of normalized (F, g): duplicates and dominated parallel rows
+    dropped first, then one LP per remaining row (:func:`_lp_nonredundant`)."""
+    F, g = _fm_dedupe(*_drop_dominated(F, g))
+    return _lp_nonredundant(F, g)
