@@ -246,3 +246,25 @@ def test_history_rules_on_small_histories() -> None:
     assert list(zip(i.tolist(), j.tolist(), strict=True)) == [(0, 0), (1, 0), (1, 1), (1, 2)]
     H = np.array([[1, 1, 0, 0], [1, 0, 0, 0], [0, 1, 1, 0], [0, 1, 1, 0], [0, 0, 1, 1]], dtype=bool)
     assert core._chernikov(H).tolist() == [False, True, True, False, True]
+
+
+@pytest.mark.xfail(
+    strict=True,
+    reason="known defect, not fixed here (the 2-D hull feeds the pipeline's figures, which "
+    "must stay bit-identical): _hull2d sorts by x exactly, so three nearly collinear points "
+    "on a near-vertical edge whose x differ in the last bits are chained out of order and "
+    "the edge's end vertex (-1, -1) is dropped; method='lp' (and 'auto' above 6-D) inherit it",
+)
+def test_lp_projection_keeps_an_end_vertex_of_a_vertical_edge() -> None:
+    """Found by the FM tests: the LP (convex-hull) projection of this 9-D set onto (x_1, x_2)
+    misses the vertex (-1, -1) that FM, the vertex route and linprog all find."""
+    rng = np.random.default_rng(9)
+    F = np.vstack(
+        [np.eye(9), -np.eye(9), np.ones((1, 9)), -np.ones((1, 9)), rng.normal(size=(6, 9))]
+    )
+    g = np.concatenate([np.ones(18), [1.0, 1.0], 0.5 + rng.random(6)])
+    P = Polytope(F, g)
+    assert support_lp(P, [0, 1], np.array([-1.0, -1.0]) / np.sqrt(2)) == pytest.approx(np.sqrt(2))
+    assert P.project([0, 1], method="fm").equals(P.project([0, 1], method="vertex"))
+    Q = P.project([0, 1], method="lp")
+    assert Q.contains([-1.0, -1.0])
