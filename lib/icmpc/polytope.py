@@ -490,6 +490,84 @@ class Polytope:
         return not infeasible and F.shape[0] == 0
 
     @classmethod
+    def from_equalities(
+        cls,
+        A_eq: ArrayLike,
+        b_eq: ArrayLike,
+        F: ArrayLike | None = None,
+        g: ArrayLike | None = None,
+    ) -> Polytope:
+        r"""The set :math:`\{x : A_{eq} x = b_{eq},\ F x \le g\}` (without ``F``, ``g``: the
+        affine subspace :math:`A_{eq} x = b_{eq}`), each equality written as a pair of
+        opposite rows :math:`A_{eq} x \le b_{eq}`, :math:`-A_{eq} x \le -b_{eq}`.
+
+        The set core treats such a set as flat: it finds the equalities (also implicit ones)
+        by LPs relative to the set's extent and works in its affine hull, so ``vertices``,
+        ``project``, ``minimal``, ``contains`` and ``volume`` (0 when an equality cuts the
+        dimension) are exact; :meth:`affine_coordinates` gives the parametrisation
+        :math:`x = x_0 + N z`. Inconsistent equalities give an empty set.
+
+        Parameters
+        ----------
+        A_eq : array_like, shape (q, n)
+        b_eq : array_like, shape (q,)
+        F : array_like, shape (m, n), optional
+        g : array_like, shape (m,), optional
+            Given together or not at all.
+
+        Examples
+        --------
+        >>> cube = Polytope.from_box([0, 0, 0], [1, 1, 1])
+        >>> P = Polytope.from_equalities([[1, 1, 1]], [1.5], cube.F, cube.g)  # a hexagon
+        >>> len(P.vertices)
+        6
+        """
+        who = "from_equalities"
+        A = _as_matrix(A_eq, "A_eq", who)
+        b = _as_vector(b_eq, "b_eq", who)
+        if b.shape[0] != A.shape[0]:
+            raise DimensionError(
+                f"{who}: A_eq has {A.shape[0]} rows but b_eq has {b.shape[0]} entries; give "
+                "one offset per equality"
+            )
+        if (F is None) != (g is None):
+            raise DimensionError(f"{who}: give F and g together (the inequalities F x <= g)")
+        rows, offs = [A, -A], [b, -b]
+        if F is not None and g is not None:
+            Fi = _as_matrix(F, "F", who)
+            gi = _as_vector(g, "g", who)
+            if Fi.shape[1] != A.shape[1]:
+                raise DimensionError(
+                    f"{who}: F has {Fi.shape[1]} columns but A_eq has {A.shape[1]}; both act on "
+                    "the same x"
+                )
+            if gi.shape[0] != Fi.shape[0]:
+                raise DimensionError(
+                    f"{who}: F has {Fi.shape[0]} rows but g has {gi.shape[0]} entries"
+                )
+            rows, offs = [Fi, *rows], [gi, *offs]
+        return cls(np.vstack(rows), np.concatenate(offs))
+
+    def affine_coordinates(self) -> tuple[Array, Array, Polytope]:
+        r"""The set in coordinates of its affine hull: ``(x0, N, Q)`` with
+        :math:`P = \{x_0 + N z : z \in Q\}`, ``N`` of orthonormal columns (shape (n, k), k
+        the dimension of the set) and ``Q`` full-dimensional in :math:`\mathbb{R}^k` (the
+        whole space when the set is an affine subspace). For a full-dimensional set,
+        ``N = I`` and ``Q`` is the set moved by :math:`-x_0`. The equalities, explicit or
+        implicit, are found by LPs relative to the set's extent.
+
+        Raises
+        ------
+        EmptySetError
+            If the set is empty.
+        """
+        self._require("affine_coordinates", bounded=False)
+        if self.is_whole:
+            return np.zeros(self.dim), np.eye(self.dim), self
+        x0, N, Q = self._reduce_to_affine_hull(allow_unbounded=True)
+        return x0.copy(), N.copy(), Q
+
+    @classmethod
     def from_vertices(cls, V: ArrayLike) -> Polytope:
         """The convex hull of the rows of ``V`` (points, shape (k, n)), in minimal form.
 
@@ -721,7 +799,9 @@ class Polytope:
         return X2, single
 
     # ------------------------------------------------------------------ minimal form
-    def _reduce_to_affine_hull(self) -> tuple[Array, Array, Polytope]:
+    def _reduce_to_affine_hull(
+        self, allow_unbounded: bool = False
+    ) -> tuple[Array, Array, Polytope]:
         """For a nonempty set: a point ``x0``, a basis ``N`` (columns) of its affine hull's
         directions and the full-dimensional polytope in the
         coordinates z of x = x0 + N z. Implicit equalities are found by one LP per row that is
@@ -756,6 +836,8 @@ class Polytope:
         hz = g - F @ x0
         hz[np.all(FN == 0.0, axis=1)] = np.maximum(hz[np.all(FN == 0.0, axis=1)], 0.0)
         Fz, gz, _ = _normalize(FN, hz)
+        if Fz.shape[0] == 0 and allow_unbounded:  # an affine subspace
+            return x0, N, Polytope.whole(N.shape[1])
         if Fz.shape[0] == 0:  # cannot happen for a bounded set
             raise UnboundedSetError(f"{self!r} is unbounded along its affine hull")
         return x0, N, Polytope(Fz, gz)
