@@ -18,6 +18,10 @@ Cases
   the ``polytope`` package's C_1..C_k (``--coupled-peer-k``, 3 by default: its k = 4 takes a
   minute), same set checked, and the round trip of the stepwise C_7 (rebuilt from (F, g)
   against ``Polytope.to_dict``/``from_dict``). ``--coupled-only`` runs just this block.
+- Fourier–Motzkin in high dimension (issue 20, item 4): the box [-1, 1]^n with
+  |x_1 + ... + x_n| <= 1 projected onto (x_1, x_2) with ``method="fm"`` and ``"auto"``,
+  n = 2..10 (rows ``fm_box_sum_n{n}`` of the table; ``--fm-only`` runs and prints just these
+  and writes them to ``benchmarks/results/sets_fm.json``).
 - stress case (issue 7), a block of its own printed after the table and written to
   ``benchmarks/results/sets_stress.json``: the exact robust C_1..C_8 of the unicycle's
   robot-frame tracking error (3 states, 2 inputs, 4 vertex systems), the time of each Pre step,
@@ -496,6 +500,24 @@ def coupled_block(repeats: int, peer_k: int, out: Path, say: Callable[[str], Non
     print(f"wrote {out}")
 
 
+FM_RESULTS = Path(__file__).parent / "results" / "sets_fm.json"
+
+
+def fm_rows(repeats: int, say: Callable[[str], None]) -> list[dict[str, object]]:
+    """The issue-20 Fourier–Motzkin example, n = 2..10, by ``fm`` and by ``auto``."""
+    out: list[dict[str, object]] = []
+    for n in range(2, 11):
+        say(f"Fourier–Motzkin projection, box and |sum x| <= 1 in R^{n} ...")
+        F = np.vstack([np.eye(n), -np.eye(n), np.ones((1, n)), -np.ones((1, n))])
+        P = Polytope(F, np.concatenate([np.ones(2 * n), [1.0, 1.0]]))
+        for method in ("fm", "auto"):
+            # a new Polytope per run, so that no cached fact of P is reused
+            t, Q = timed(lambda P=P, m=method: Polytope(P.F, P.g).project([0, 1], m), repeats)
+            assert isinstance(Q, Polytope)
+            out.append(row(f"fm_box_sum_n{n}", f"icmpc-{method}", t, facets=Q.n_constraints))
+    return out
+
+
 def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--repeats", type=int, default=15, help="timed runs per icmpc case")
@@ -519,12 +541,25 @@ def main(argv: list[str] | None = None) -> int:
         "--coupled-peer-k", type=int, default=3, help="last C_k of the peer (k = 4: a minute)"
     )
     ap.add_argument("--coupled-out", type=Path, default=COUPLED_RESULTS)
+    ap.add_argument("--fm-only", action="store_true", help="run only the Fourier–Motzkin rows")
     args = ap.parse_args(argv)
     rows: list[dict[str, object]] = []
     X, U = seed_constraints()
 
     def say(msg: str) -> None:
         print(msg, file=sys.stderr, flush=True)
+
+    if args.fm_only:
+        fm = fm_rows(args.repeats, say)
+        FM_RESULTS.parent.mkdir(parents=True, exist_ok=True)
+        FM_RESULTS.write_text(json.dumps(fm, indent=2) + "\n")
+        print(f"{'case':<18} {'method':<16} {'median ms':>10} {'p90 ms':>9} {'facets':>7}")
+        for r in fm:
+            print(
+                f"{r['case']:<18} {r['method']:<16} {r['median_ms']:>10.2f} "
+                f"{r['p90_ms']:>9.2f} {r['facets']!s:>7}"
+            )
+        return 0
 
     if args.coupled_only:
         coupled_block(args.coupled_repeats, args.coupled_peer_k, args.coupled_out, say)
@@ -580,6 +615,9 @@ def main(argv: list[str] | None = None) -> int:
         )
         assert isinstance(C, Polytope)
         rows.append(row(f"C3_random_n{n}", "icmpc", t, facets=C.n_constraints))
+
+    # 3c. Fourier–Motzkin in high dimension (issue 20, item 4)
+    rows.extend(fm_rows(max(3, args.repeats // 3), say))
 
     args.out.parent.mkdir(parents=True, exist_ok=True)
     args.out.write_text(json.dumps(rows, indent=2) + "\n")
