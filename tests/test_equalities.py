@@ -168,3 +168,15 @@ def test_full_dimensional_affine_coordinates() -> None:
 def test_bad_inputs(args: tuple[object, ...], match: str) -> None:
     with pytest.raises(DimensionError, match=match):
         Polytope.from_equalities(*args)  # type: ignore[arg-type]
+
+
+def test_single_point_affine_coordinates() -> None:
+    """Two equalities in the plane meeting in (1, 2): k = 0, N without columns, x0 the point,
+    and Q the set itself (a polytope needs a coordinate)."""
+    box = Polytope.from_box([-5, -5], [5, 5])
+    P = Polytope.from_equalities([[1.0, 1.0], [1.0, -1.0]], [3.0, -1.0], box.F, box.g)
+    x0, N, Q = P.affine_coordinates()
+    assert N.shape == (2, 0)
+    np.testing.assert_allclose(x0, [1.0, 2.0], atol=1e-9)
+    assert Q is P
+    assert same_points(P.vertices, np.array([[1.0, 2.0]]))

@@ -27,7 +27,9 @@ outside a facet hyperplane, measured along its normal. By default (``tol=None``)
 Operations: intersection, pre-images and affine images (any M, also non-square or singular),
 projection, sections (:meth:`Polytope.slice`), Minkowski sums, Pontryagin differences, the
 bounding box, the nearest point (a QP), the gauge and the Chebyshev ball; ``Polytope.empty(n)``
-and ``Polytope.whole(n)`` go through all of them. ``to_dict``/``from_dict`` save and load a set
+and ``Polytope.whole(n)`` go through all of them. Equality constraints:
+``Polytope.from_equalities`` (a flat set, handled in its affine hull) and
+:meth:`Polytope.affine_coordinates` (the parametrisation :math:`x = x_0 + N z`). ``to_dict``/``from_dict`` save and load a set
 with its vertices, certified on loading rather than recomputed.
 
 Memory. ``support``, ``contains_set``, ``equals`` and ``minkowski_sum`` form their products
@@ -555,6 +557,17 @@ class Polytope:
         whole space when the set is an affine subspace). For a full-dimensional set,
         ``N = I`` and ``Q`` is the set moved by :math:`-x_0`. The equalities, explicit or
         implicit, are found by LPs relative to the set's extent.
+
+        Returns
+        -------
+        x0 : ndarray, shape (n,)
+            A point of the set.
+        N : ndarray, shape (n, k)
+            Orthonormal directions of its affine hull.
+        Q : Polytope
+            The set in the coordinates z, full-dimensional in R^k; for a single point
+            (k = 0, ``N`` without columns) the set itself, since a polytope needs a
+            coordinate.
 
         Raises
         ------
