@@ -841,7 +841,8 @@ def write(
         if "side_by_side" in timing.get(c.name, {})
     }
     if panels:
-        fig = figures.timing_cdf(panels, {"eic": "explicit IC", **LABELS, "ic": "IC (LP)"})
+        # the controllers in the order (so the colour and line style) of the other figures
+        fig = figures.timing_cdf(panels, {**LABELS, "ic": "IC (LP)", "eic": "explicit IC"})
         files += figures.save(fig, fig_dir, "timing", NOTEBOOK)
     o = q["original"]
     files.append(
