@@ -16,6 +16,7 @@ import re
 from pathlib import Path
 from types import SimpleNamespace
 
+import matplotlib.pyplot as plt
 import matplotlib.text
 import numpy as np
 import pytest
@@ -24,6 +25,7 @@ from hypothesis import given
 from hypothesis import strategies as st
 
 from icmpc import figures, record, report
+from icmpc.errors import DimensionError
 from icmpc.metrics import settling_time
 from icmpc.polytope import Polytope
 from icmpc.simulate import Trajectory
@@ -534,3 +536,72 @@ def test_timing_cdf_is_each_controllers_empirical_distribution():
     assert len([ln for ln in ax_b.get_lines() if ln.get_label() == "IC"]) == 1
     labels = [t.get_text() for t in fig.legends[0].get_texts()]
     assert labels == ["IC", "MPC1"]  # one entry per controller, below the panels
+
+
+def _shoelace(V: np.ndarray) -> float:
+    x, y = V[:, 0], V[:, 1]
+    return 0.5 * float(np.dot(x, np.roll(y, -1)) - np.dot(y, np.roll(x, -1)))
+
+
+@pytest.mark.parametrize("seed", [0, 1, 2])
+def test_plot_set_2d_draws_the_boundary_counter_clockwise(seed):
+    """The polygon drawn is closed, runs counter-clockwise through exactly the set's vertices
+    (the signed area by the shoelace formula equals the set's volume, computed by the set
+    core), whatever order the vertices come in; the fill is the same polygon."""
+    rng = np.random.default_rng(seed)
+    pts = rng.normal(size=(30, 2))
+    P = Polytope.from_vertices(pts)
+    fig, ax = plt.subplots()
+    figures.plot_set(P, ax, color="C3", label="P")
+    (line,) = ax.get_lines()
+    x, y = line.get_data()
+    V = np.column_stack([x, y])
+    assert np.array_equal(V[0], V[-1])
+    ring = V[:-1]
+    assert {tuple(v) for v in ring} == {tuple(v) for v in P.vertices}
+    assert _shoelace(ring) == pytest.approx(P.volume, rel=1e-12)
+    assert line.get_label() == "P" and len(ax.patches) == 1  # the filled polygon
+    # shuffled vertices (as a set of one's own might hold them): still counter-clockwise
+    shuffled = figures._ccw(P.vertices[rng.permutation(len(P.vertices))])
+    assert _shoelace(shuffled) == pytest.approx(P.volume, rel=1e-12)
+    plt.close(fig)
+
+
+def test_plot_set_3d_draws_each_facet_on_its_plane(monkeypatch):
+    """A 3-D set: one polygon per facet, each on its facet's plane, and their areas add up to
+    the surface area (a box 2 x 1 x 0.5: 2 (2 + 1 + 0.5) = 7); edges only without a fill."""
+    from mpl_toolkits.mplot3d import art3d
+
+    drawn: list = []
+
+    class Spy(art3d.Poly3DCollection):  # type: ignore[misc]
+        def __init__(self, verts, *a, **kw):
+            drawn.append((verts, kw))
+            super().__init__(verts, *a, **kw)
+
+    monkeypatch.setattr(art3d, "Poly3DCollection", Spy)
+    P = Polytope.from_box([-1.0, 0.0, 0.0], [1.0, 1.0, 0.5])
+    ax = figures.plot_set(P, fill_alpha=0.0)
+    assert len(ax.collections) == 1 and len(drawn) == 1
+    faces, kw = drawn[0]
+    assert kw["facecolor"] == "none"
+    assert len(faces) == 6
+    area = 0.0
+    for F in faces:
+        F = np.asarray(F)
+        n = np.cross(F[1] - F[0], F[2] - F[0])
+        n /= np.linalg.norm(n)
+        assert np.allclose((F - F[0]) @ n, 0.0, atol=1e-12)  # planar
+        assert np.all(P.contains(F))  # on the set's boundary
+        area += 0.5 * np.linalg.norm(
+            sum(np.cross(F[i], F[(i + 1) % len(F)]) for i in range(len(F)))
+        )
+    assert area == pytest.approx(7.0, rel=1e-12)
+    plt.close(ax.figure)
+
+
+def test_plot_set_refuses_what_it_cannot_draw():
+    with pytest.raises(DimensionError, match="2 or 3 dimensions, got 4-D"):
+        figures.plot_set(Polytope.from_box([0, 0, 0, 0], [1, 1, 1, 1]))
+    with pytest.raises(DimensionError, match="nonempty bounded"):
+        figures.plot_set(Polytope.empty(2))

@@ -24,6 +24,7 @@ import numpy as np
 from matplotlib.figure import Figure
 
 from .control.vertex import VertexControl
+from .errors import DimensionError
 from .polytope import Polytope
 from .simulate import Trajectory
 
@@ -33,11 +34,13 @@ __all__ = [
     "MIN_FONT_PT",
     "comparison",
     "phase_plane",
+    "plot_set",
     "roa_map",
     "save",
     "sets_3d",
     "states_and_input",
     "study_runs",
+    "timing_cdf",
     "tracking_errors",
     "tracking_plane",
     "variants",
@@ -91,6 +94,84 @@ def save(fig: Figure, out_dir: Path, name: str, source: str) -> list[Path]:
 
 def _closed(V: np.ndarray) -> np.ndarray:
     return np.vstack([V, V[:1]])
+
+
+def _ccw(V: np.ndarray) -> np.ndarray:
+    """The vertices of a convex polygon in counter-clockwise order: ``V`` itself when it is
+    already (a rotation of) that order, else sorted by their angle about the centroid."""
+    ang = np.arctan2(V[:, 1] - V[:, 1].mean(), V[:, 0] - V[:, 0].mean())
+    order = np.argsort(ang, kind="stable")
+    k = int(np.flatnonzero(order == 0)[0])
+    if np.array_equal(np.roll(order, -k), np.arange(len(V))):
+        return V
+    return V[order]
+
+
+def plot_set(
+    P: Polytope,
+    ax: Any | None = None,
+    *,
+    color: Any = "C0",
+    fill_alpha: float = 0.15,
+    lw: float = 1.2,
+    ls: Any = "-",
+    label: str | None = None,
+    zorder: float | None = None,
+) -> Any:
+    """Draw a polytope of 2 or 3 dimensions in one call, on ``ax`` (new axes when None, 3-D
+    ones for a 3-D set), and return the axes.
+
+    2-D: the boundary through its vertices in counter-clockwise order (``ls``, ``lw``) and,
+    with ``fill_alpha > 0``, the filled polygon. 3-D: each facet as the convex polygon of its
+    vertices (a Poly3DCollection), translucent with ``fill_alpha > 0``, else its edges only.
+    The figures draw their sets with it (the phase plane, the 3-D sets).
+
+    Raises
+    ------
+    DimensionError
+        For a set of another dimension, or an empty or unbounded one (nothing to draw).
+    """
+    if not isinstance(P, Polytope) or P.dim not in (2, 3):
+        raise DimensionError(
+            f"plot_set draws a Polytope of 2 or 3 dimensions, got "
+            f"{P.dim if isinstance(P, Polytope) else type(P).__name__}"
+            + ("-D" if isinstance(P, Polytope) else "")
+            + "; project it first (P.project([i, j]))"
+        )
+    if P.is_empty or not P.is_bounded:
+        raise DimensionError(
+            f"plot_set needs a nonempty bounded set, got {'an empty' if P.is_empty else 'an unbounded'} one"
+        )
+    z: dict[str, Any] = {} if zorder is None else {"zorder": zorder}
+    if P.dim == 2:
+        if ax is None:
+            _, ax = plt.subplots(figsize=(HALF_WIDTH, 3.0))
+        V = _closed(_ccw(P.vertices))
+        ax.plot(V[:, 0], V[:, 1], color=color, ls=ls, lw=lw, label=label, **z)
+        if fill_alpha > 0:
+            ax.fill(V[:, 0], V[:, 1], color=color, alpha=fill_alpha, lw=0, **z)
+        return ax
+    from mpl_toolkits.mplot3d.art3d import Poly3DCollection  # type: ignore[import-untyped]
+
+    new = ax is None
+    if ax is None:
+        ax = plt.figure(figsize=(HALF_WIDTH, 3.0)).add_subplot(projection="3d")
+    coll = Poly3DCollection(
+        _facet_polygons(P),
+        facecolor=color if fill_alpha > 0 else "none",
+        alpha=fill_alpha if fill_alpha > 0 else None,
+        edgecolor=color,
+        linewidths=0.1 if fill_alpha > 0 else 0.9,
+        label=label,
+        **z,
+    )
+    ax.add_collection3d(coll)
+    if new:
+        lo, hi = P.vertices.min(axis=0), P.vertices.max(axis=0)
+        ax.set_xlim(lo[0], hi[0])
+        ax.set_ylim(lo[1], hi[1])
+        ax.set_zlim(lo[2], hi[2])
+    return ax
 
 
 ERROR_LABELS_2 = ("$e_1 = y$ [m]", r"$e_2 = \theta$ [rad]")
@@ -194,11 +275,9 @@ def phase_plane(
     styles = {"X": ("0.45", "--"), "C_N": ("C0", "-"), "C_max": ("C4", ":"), "Omega": ("C2", "-")}
     for name, P in sets.items():
         color, ls = styles.get(name, ("k", "-"))
-        V = _closed(P.vertices)
         label = {"C_N": "$C_N$", "Omega": r"$\Omega_{max}$", "C_max": "$C_{max}$"}.get(name, name)
-        ax.plot(V[:, 0], V[:, 1], color=color, ls=ls, lw=1.2, label=label)
-        if name in ("Omega", "C_N"):
-            ax.fill(V[:, 0], V[:, 1], color=color, alpha=0.08, lw=0)
+        fill = 0.08 if name in ("Omega", "C_N") else 0.0
+        plot_set(P, ax, color=color, ls=ls, lw=1.2, label=label, fill_alpha=fill)
     if vertex_control is not None:
         Vc = vertex_control.C_N.vertices
         k = max(1, int(np.ceil(len(Vc) / max_rays)))
@@ -616,9 +695,8 @@ def sets_3d(
     """Three-dimensional sets, one panel per entry of ``panels`` (its title: its key): the
     box X as edges, C_N and Omega as translucent polyhedra (each facet a polygon of its
     vertices, :func:`_facet_polygons`); each panel's axes span its X (ticks at half its bounds
-    and 0, clear of the corners where two axes end; the labels say which error is which: e1 along-track, e2 lateral, e3 heading)."""
-    from mpl_toolkits.mplot3d.art3d import Poly3DCollection  # type: ignore[import-untyped]
-
+    and 0, clear of the corners where two axes end; the labels say which error is which:
+    e1 along-track, e2 lateral, e3 heading), each set drawn by :func:`plot_set`."""
     styles = {"X": ("0.25", 0.0), "C_N": ("C0", 0.16), "Omega": ("C2", 0.6)}
     names = {"X": "$X$", "C_N": "$C_N$", "Omega": r"$\Omega$"}
     # the 3-D axes place themselves: no constrained layout (it squeezes them and clips the
@@ -630,15 +708,7 @@ def sets_3d(
         ax = fig.add_subplot(1, len(panels), j + 1, projection="3d")
         for name, P in sets.items():
             color, alpha = styles.get(name, ("k", 0.2))
-            faces = _facet_polygons(P)
-            coll = Poly3DCollection(
-                faces,
-                facecolor=color if alpha > 0 else "none",
-                alpha=alpha if alpha > 0 else None,
-                edgecolor=color,
-                linewidths=0.1 if alpha > 0 else 0.9,
-            )
-            ax.add_collection3d(coll)
+            plot_set(P, ax, color=color, fill_alpha=alpha)
             handles.setdefault(
                 name,
                 matplotlib.patches.Patch(
