@@ -203,14 +203,15 @@ def states_and_input(
     t = traj.t
     for i in range(traj.error.shape[1]):
         ax[0].plot(t, traj.error[:, i], label=labels[i] if i < len(labels) else f"$e_{i + 1}$")
-    ax[0].set_ylabel("error")
-    ax[0].legend(loc="lower right", ncol=2)
+    # the unit of each error is in its legend label ([m] and [rad] for the 2-D model)
+    ax[0].set_ylabel("error [m], [rad]" if labels == ERROR_LABELS_2 else "error")
+    ax[0].legend(loc="best", ncol=2)  # where it covers the least of the curves
     ax[1].step(t[:-1], traj.u[:, -1], where="post", color="C3", label=r"$u = \omega$")
     if u_max is not None:
         _bounds(ax[1], -u_max, u_max, r"$\pm u_{max}$")
         ax[1].set_ylim(-1.25 * u_max, 1.25 * u_max)
     ax[1].set_ylabel(r"$\omega$ [rad/s]")
-    ax[1].legend(loc="lower right", ncol=2)
+    ax[1].legend(loc="best", ncol=2)
     r = 2
     if traj.c is not None:
         ax[r].step(t[:-1], traj.c, where="post", color="C2")
@@ -412,8 +413,8 @@ def partition(
     ax.fill(O[:, 0], O[:, 1], color="0.75", ec="k", lw=0.6, label=r"$\Omega_{max}$: $u = Kx$")
     C = _closed(C_N.vertices)
     ax.plot(C[:, 0], C[:, 1], color="k", lw=0.8, label="$C_N$")
-    ax.set_xlabel("$x_1 = y$ [m]")
-    ax.set_ylabel(r"$x_2 = \theta$ [rad]")
+    ax.set_xlabel(ERROR_LABELS_2[0])  # as the phase plane beside it (e1 = y, e2 = theta)
+    ax.set_ylabel(ERROR_LABELS_2[1])
     ax.legend(
         loc="upper center",
         bbox_to_anchor=(0.5, -0.2),
