@@ -381,7 +381,7 @@ def tracking_errors(
         ax[0].set_ylabel("$y$ [m]")
         ax[1].plot(t, E[:, 1], color="C2")
         ax[1].set_ylabel(r"$\theta$ [rad]")
-    ax[0].legend(loc="upper right", ncol=2)
+    ax[0].legend(loc="best", ncol=2)  # where it covers the least of the curves
     names = ("$v$ [m/s]", r"$\omega$ [rad/s]")
     for i, col in enumerate(("C3", "C4")):
         ax[2].step(t[:-1], traj.u[:, i], where="post", color=col, label=names[i])
@@ -391,7 +391,7 @@ def tracking_errors(
             if b is not None:
                 ax[2].axhline(b, color=col, ls=(0, (4, 2)), lw=0.8, alpha=0.7)
     ax[2].set_ylabel("input (- - bounds)")
-    ax[2].legend(loc="lower right", ncol=2)
+    ax[2].legend(loc="best", ncol=2)
     ax[2].set_xlabel("time [s]")
     if title:
         ax[0].set_title(title)
@@ -439,8 +439,8 @@ def tracking_ic(
     t, E = traj.t, traj.error
     ax[0].plot(t, E[:, 0], color="C0", label="$e_1$ along-track")
     ax[0].plot(t, E[:, 1], color="C1", label="$e_2$ lateral")
-    ax[0].set_ylabel("[m]")
-    ax[0].legend(loc="upper right")
+    ax[0].set_ylabel("$e_1$, $e_2$ [m]")
+    ax[0].legend(loc="best")  # where it covers the least of the curves
     ax[1].plot(t, E[:, 2], color="C2")
     ax[1].set_ylabel("$e_3$ [rad]")
     ax[2].step(t[:-1], traj.u[:, 0], where="post", color="C3", label="$v$ [m/s]")
@@ -450,7 +450,7 @@ def tracking_ic(
     for b in omega_bounds:
         ax[2].axhline(b, color="C4", ls=(0, (4, 2)), lw=0.8, alpha=0.7)
     ax[2].set_ylabel("input (- - bounds)")
-    ax[2].legend(loc="upper right", ncol=2)
+    ax[2].legend(loc="best", ncol=2)
     if traj.c is not None:
         ax[3].step(t[:-1], traj.c, where="post", color="k")
     ax[3].set_ylabel("$c$")
