@@ -536,6 +536,9 @@ def test_timing_cdf_is_each_controllers_empirical_distribution():
     assert len([ln for ln in ax_b.get_lines() if ln.get_label() == "IC"]) == 1
     labels = [t.get_text() for t in fig.legends[0].get_texts()]
     assert labels == ["IC", "MPC1"]  # one entry per controller, below the panels
+    # nothing timed (a small run): empty panels, no legend, no error
+    empty = figures.timing_cdf({"a": {"ic": []}}, {"ic": "IC"})
+    assert not empty.legends and not empty.axes[0].get_lines()[:-1]
 
 
 def _shoelace(V: np.ndarray) -> float:

@@ -665,7 +665,8 @@ def timing_cdf(
             if lab not in labs:
                 handles.append(h)
                 labs.append(lab)
-    fig.legend(handles, labs, loc="outside lower center", ncol=min(len(labs), 3))
+    if labs:  # (a small run may have timed nothing)
+        fig.legend(handles, labs, loc="outside lower center", ncol=min(len(labs), 3))
     return fig
 
 

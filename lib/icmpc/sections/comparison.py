@@ -835,12 +835,12 @@ def write(
         CASE_TITLES[c.name]: {
             k: v["times_us"]
             for k, v in timing[c.name]["side_by_side"].items()
-            if isinstance(v, dict) and "times_us" in v
+            if isinstance(v, dict) and v.get("times_us")
         }
         for c in cs
         if "side_by_side" in timing.get(c.name, {})
     }
-    if panels:
+    if panels:  # (a run too small to time anything: empty panels, the figure all the same)
         # the controllers in the order (so the colour and line style) of the other figures
         fig = figures.timing_cdf(panels, {**LABELS, "ic": "IC (LP)", "eic": "explicit IC"})
         files += figures.save(fig, fig_dir, "timing", NOTEBOOK)
