@@ -1,8 +1,9 @@
 """The report's cross-method results table and the tracking IC's table (issue 17, item 4).
 
 Each cell is read back as a number (independently of :func:`icmpc.report.fmt`) and compared
-with the section's ``metrics.json``: on small synthetic metrics always, and on this
-checkout's ``results/`` when the pipeline's outputs are there. Every metric is in a row (no
+with the section's ``metrics.json``: on small synthetic metrics, and on the built pipeline's
+``results/`` (this checkout when it is up to date, else the tests' small build of it, so a
+clean clone checks them too). Every metric is in a row (no
 "other results" group for the real files), a dash marks a row that does not apply, "n.r." one
 that applies but is not recorded, and a design quantity of the improved IC spans both of its
 variants' columns.
@@ -217,22 +218,21 @@ def test_a_metric_without_a_row_is_listed_not_lost():
     assert _cells(row)[1:] == ["--"] * 5 + ["$2.5$"]
 
 
-def _real(name: str) -> dict[str, Any]:
-    path = ROOT / "results" / name / "metrics.json"
-    if not path.is_file():
-        pytest.skip(f"{path} is not here (the pipeline's outputs: dvc pull or dvc repro)")
-    return json.loads(path.read_text())
+def _real(root: Path, name: str) -> dict[str, Any]:
+    """A section's metrics from the built pipeline (this checkout when it is up to date, else
+    the tests' small build of it: the ``pipeline`` fixture, so a clean clone checks too)."""
+    return json.loads((root / "results" / name / "metrics.json").read_text())
 
 
-def test_results_table_of_this_checkout_matches_its_metrics():
-    metrics = {s: _real(s) for s in SECTIONS}
-    params = report.section_params(ROOT)
+def test_results_table_of_the_pipeline_matches_its_metrics(pipeline):
+    metrics = {s: _real(pipeline, s) for s in SECTIONS}
+    params = report.section_params(pipeline)
     tex = _check_results_table(metrics, params["improved_ic"]["variant"])
     assert "other results" not in tex, "a metric of Sections 2-6 has no row in the table"
 
 
-def test_tracking_table_of_this_checkout_matches_its_metrics():
-    m = _real("ic_tracking")
+def test_tracking_table_of_the_pipeline_matches_its_metrics(pipeline):
+    m = _real(pipeline, "ic_tracking")
     tex = report.tracking_table(m)
     assert "other results" not in tex, "a metric of the tracking IC has no row in the table"
     rows = _rows(tex)
