@@ -608,3 +608,21 @@ def test_plot_set_refuses_what_it_cannot_draw():
         figures.plot_set(Polytope.from_box([0, 0, 0, 0], [1, 1, 1, 1]))
     with pytest.raises(DimensionError, match="nonempty bounded"):
         figures.plot_set(Polytope.empty(2))
+
+
+def test_plot_set_3d_data_limits_are_the_sets_box():
+    """Faces of different sizes (a prism: triangles and rectangles): the axes' data limits
+    are the set's bounding box, read from its vertices (matplotlib pads the shorter faces
+    with uninitialized memory, and its own autolim read it: once an infinite z limit)."""
+    V = np.array([[0, 0, 0], [1, 0, 0], [0, 1, 0], [0, 0, 2], [1, 0, 2], [0, 1, 2]], dtype=float)
+    P = Polytope.from_vertices(V - [0.2, 0.3, 1.0])
+    ax = figures.plot_set(P)
+    fig2 = plt.figure()
+    ax2 = fig2.add_subplot(projection="3d")
+    figures.plot_set(P, ax2)  # on axes of one's own: the limits follow the set too
+    for a in (ax, ax2):
+        np.testing.assert_allclose(a.xy_dataLim.intervalx, [-0.2, 0.8], atol=1e-12)
+        np.testing.assert_allclose(a.xy_dataLim.intervaly, [-0.3, 0.7], atol=1e-12)
+        np.testing.assert_allclose(a.zz_dataLim.intervalx, [-1.0, 1.0], atol=1e-12)
+    plt.close(ax.figure)
+    plt.close(fig2)

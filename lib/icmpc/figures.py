@@ -165,7 +165,13 @@ def plot_set(
         label=label,
         **z,
     )
-    ax.add_collection3d(coll)
+    # the data limits from the vertices, not from the collection: matplotlib pads faces of
+    # fewer vertices with uninitialized memory (np.empty) and its autolim reads the padding,
+    # which once gave an infinite z limit ("Axis limits cannot be NaN or Inf" in CI)
+    had = ax.has_data()
+    ax.add_collection3d(coll, autolim=False)
+    V = P.vertices
+    ax.auto_scale_xyz(V[:, 0], V[:, 1], V[:, 2], had_data=had)
     if new:
         lo, hi = P.vertices.min(axis=0), P.vertices.max(axis=0)
         ax.set_xlim(lo[0], hi[0])
