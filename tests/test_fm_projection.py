@@ -8,7 +8,6 @@ brute force (every choice of n rows solved as equations, the feasible solutions 
 
 from __future__ import annotations
 
-import itertools
 import time
 
 import numpy as np
@@ -19,6 +18,8 @@ from scipy.spatial import ConvexHull
 import icmpc.polytope as core
 from icmpc import Polytope
 from icmpc.errors import SolverError
+
+from .lpcheck import brute_vertices
 
 
 def issue_example(n: int) -> Polytope:
@@ -48,21 +49,6 @@ def support_lp(P: Polytope, dims: list[int], d: np.ndarray) -> float:
         return float("inf")
     assert res.status == 0, res.message
     return float(-res.fun)
-
-
-def brute_vertices(P: Polytope) -> np.ndarray:
-    """The vertices of a bounded P: every n rows solved as equations, the feasible kept."""
-    F, g = np.asarray(P.F), np.asarray(P.g)
-    n = P.dim
-    pts = []
-    for rows in itertools.combinations(range(len(g)), n):
-        A = F[list(rows)]
-        if abs(np.linalg.det(A)) < 1e-12:
-            continue
-        x = np.linalg.solve(A, g[list(rows)])
-        if np.all(F @ x <= g + 1e-9):
-            pts.append(x)
-    return np.array(pts)
 
 
 def assert_minimal_2d(Q: Polytope, P: Polytope, dims: list[int]) -> None:
@@ -101,7 +87,7 @@ def test_fm_projection_matches_brute_force_vertices(n: int) -> None:
     """For n <= 6: the vertices of the FM projection are the hull vertices of the projected
     brute-force vertices."""
     P = cut_box(n, cuts=6, seed=1)
-    Vb = brute_vertices(P)[:, [0, 1]]
+    Vb = brute_vertices(np.asarray(P.F), np.asarray(P.g))[:, [0, 1]]
     hull = Vb[ConvexHull(Vb).vertices]
     Q = P.project([0, 1], method="fm")
     V = Q.vertices
@@ -127,20 +113,26 @@ def test_issue_example_exact_and_fast(n: int) -> None:
     assert Q.equals(want, tol=1e-12)
 
 
+def _count_calls(monkeypatch: pytest.MonkeyPatch, name: str) -> list[int]:
+    """Wrap ``icmpc.polytope.<name>`` so that each call appends 1 to the returned list."""
+    calls: list[int] = []
+    inner = getattr(core, name)
+
+    def spy(*args: object) -> object:
+        calls.append(1)
+        return inner(*args)
+
+    monkeypatch.setattr(core, name, spy)
+    return calls
+
+
 def test_history_rules_used_and_same_as_hull_route(monkeypatch: pytest.MonkeyPatch) -> None:
     """In 6-D the history route runs for the steps that leave more than ``_FM_HULL_DIM``
     coordinates (one by default, three with it lowered to 2), and each result is the set that
     the all-hull route of before gives (qhull after every step; in 8-D that route takes 10 s
     on this set, the history route 0.03 s)."""
     P = cut_box(6, cuts=6, seed=2)
-    calls: list[int] = []
-    step = core._fm_rule_step
-
-    def spy(*args: object) -> object:
-        calls.append(1)
-        return step(*args)  # type: ignore[arg-type]
-
-    monkeypatch.setattr(core, "_fm_rule_step", spy)
+    calls = _count_calls(monkeypatch, "_fm_rule_step")
     Q = P.project([0, 1], method="fm")
     assert len(calls) == 1  # 6 coordinates down to 5 left; then the hull steps
     monkeypatch.setattr(core, "_FM_HULL_DIM", 2)
@@ -188,14 +180,7 @@ def test_unbounded_high_dimension_goes_to_fm(monkeypatch: pytest.MonkeyPatch) ->
         g.append(h)
     P = Polytope(np.array(F), np.array(g))
     assert not P.is_bounded
-    calls: list[int] = []
-    fm = core._fourier_motzkin
-
-    def spy(*args: object) -> object:
-        calls.append(1)
-        return fm(*args)  # type: ignore[arg-type]
-
-    monkeypatch.setattr(core, "_fourier_motzkin", spy)
+    calls = _count_calls(monkeypatch, "_fourier_motzkin")
     Q = P.project([0, 1])
     assert calls == [1]
     assert not Q.is_bounded

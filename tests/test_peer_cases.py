@@ -26,6 +26,8 @@ import pytest
 from icmpc import Polytope
 from icmpc.errors import EmptySetError
 
+from .lpcheck import brute_vertices
+
 # the unit squares of polytope_test.py's ``operations_test.setUp``, rows [a1, a2, b]
 Q1 = np.array([[0.0, 1.0, 1.0], [0.0, -1.0, 0.0], [1.0, 0.0, 1.0], [-1.0, 0.0, 0.0]])
 Q2 = np.array([[-1.0, 0.0, 1.0], [1.0, 0.0, 0.0], [0.0, 1.0, 1.0], [0.0, -1.0, 0.0]])
@@ -39,21 +41,6 @@ def square(Ab: np.ndarray) -> Polytope:
 
 def rotation(theta: float) -> np.ndarray:
     return np.array([[np.cos(theta), -np.sin(theta)], [np.sin(theta), np.cos(theta)]])
-
-
-def brute_vertices(F: np.ndarray, g: np.ndarray) -> np.ndarray:
-    """Every choice of n rows solved as equations, the feasible solutions (rounded to 1e-9,
-    deduplicated): the vertices, by a computation that shares nothing with qhull."""
-    n = F.shape[1]
-    pts = []
-    for rows in itertools.combinations(range(len(g)), n):
-        M = F[list(rows)]
-        if abs(np.linalg.det(M)) < 1e-9:
-            continue
-        x = np.linalg.solve(M, g[list(rows)])
-        if np.all(F @ x <= g + 1e-9):
-            pts.append(x)
-    return np.unique(np.round(np.array(pts), 9), axis=0)
 
 
 def same_points(V: np.ndarray, W: np.ndarray, tol: float = 1e-9) -> bool:
