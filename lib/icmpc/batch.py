@@ -51,14 +51,18 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from ._check import positive_float, positive_int, show
+from .control.batch_qp import INFEASIBLE as INFEASIBLE_QP
+from .control.batch_qp import OK as OK_QP
+from .control.batch_qp import BatchQP, numba_qp_available
 from .control.explicit import ExplicitInterpolationControl
 from .control.explicit_kernel import ExplicitKernel
+from .control.mpc import TrackingMPC
 from .control.vertex import VertexControl
 from .errors import DimensionError, InfeasibleError
 from .models import TrackingModel, wrap_angle
 from .polytope import Polytope
-from .references import Reference
-from .simulate import _domain
+from .references import Reference, RefSamples
+from .simulate import _domain, _window
 
 __all__ = [
     "OUTCOMES",
@@ -78,8 +82,11 @@ VIOLATION_TOL = 1e-9
 #: starts per chunk of :func:`simulate_batch` (the working set of one pass)
 DEFAULT_CHUNK = 16384
 
-#: a batch controller: errors (M, 3) -> (inputs (M, m), c (M,) or NaN, feasible (M,))
-BatchControl = Callable[[Array], tuple[Array, Array, BoolArray]]
+#: a batch controller: (errors (M, 3), the step k, the starts' indices in the chunk (M,))
+#: -> (inputs (M, m), c (M,) or NaN, feasible (M,))
+BatchControl = Callable[[Array, int, NDArray[np.int64]], tuple[Array, Array, BoolArray]]
+#: the reference window of step k (rows k, ..., k + N of simulate_tracking's table)
+Windows = Callable[[int], RefSamples]
 
 
 @dataclass(frozen=True)
@@ -150,7 +157,11 @@ def _explicit(
     ctrl: ExplicitInterpolationControl, backend: Literal["auto", "numba", "numpy"]
 ) -> BatchControl:
     kern = ExplicitKernel(ctrl, backend=backend)
-    return kern.control_batch
+
+    def control(E: Array, k: int, who: NDArray[np.int64]) -> tuple[Array, Array, BoolArray]:
+        return kern.control_batch(E)
+
+    return control
 
 
 def _vertex(ctrl: VertexControl) -> BatchControl:
@@ -161,7 +172,7 @@ def _vertex(ctrl: VertexControl) -> BatchControl:
     Fg, Xinv, K, by = ctrl._Fg, ctrl._Xinv, ctrl._K, ctrl._by_facet
     inputs, tol, m = ctrl.inputs, ctrl.tol, ctrl.m
 
-    def control(E: Array) -> tuple[Array, Array, BoolArray]:
+    def control(E: Array, k: int, who: NDArray[np.int64]) -> tuple[Array, Array, BoolArray]:
         M = E.shape[0]
         U = np.zeros((M, m))
         r = np.einsum("ij,kj->ki", Fg, E)
@@ -187,17 +198,19 @@ def _vertex(ctrl: VertexControl) -> BatchControl:
     return control
 
 
-def _per_state(ctrl: Any) -> BatchControl:
-    """Any controller with control(e): called start by start."""
+def _per_state(ctrl: Any, windows: Windows | None = None) -> BatchControl:
+    """Any controller with control(e), or control(e, window) (``windows``: a controller that
+    reads the reference, e.g. an MPC): called start by start."""
 
-    def control(E: Array) -> tuple[Array, Array, BoolArray]:
+    def control(E: Array, k: int, who: NDArray[np.int64]) -> tuple[Array, Array, BoolArray]:
         M = E.shape[0]
         ok = np.zeros(M, dtype=bool)
         U: Array | None = None
         C = np.full(M, np.nan)
+        win = None if windows is None else windows(k)
         for i in range(M):
             try:
-                r = ctrl.control(E[i].copy())
+                r = ctrl.control(E[i].copy()) if win is None else ctrl.control(E[i].copy(), win)
             except InfeasibleError:
                 continue
             u = np.atleast_1d(np.asarray(r.u, dtype=float))
@@ -213,24 +226,126 @@ def _per_state(ctrl: Any) -> BatchControl:
     return control
 
 
+def _per_start_copies(ctrl: Any, windows: Windows) -> BatchControl:
+    """A controller that keeps state between steps (an MPC's warm-started workspace),
+    called per state: one :meth:`fresh` copy per start, kept while the start runs, so every
+    start sees what the per-start loop gives it (bit for bit) whatever the others solve."""
+    copies: dict[int, Any] = {}
+
+    def control(E: Array, k: int, who: NDArray[np.int64]) -> tuple[Array, Array, BoolArray]:
+        if k == 0:
+            copies.clear()
+        running = set(who.tolist())
+        for s in [s for s in copies if s not in running]:
+            del copies[s]
+        M = E.shape[0]
+        ok = np.zeros(M, dtype=bool)
+        U = np.zeros((M, ctrl.m))
+        win = windows(k)
+        for i, s in enumerate(who.tolist()):
+            c = copies.get(s)
+            if c is None:
+                c = copies[s] = ctrl.fresh()
+            try:
+                U[i] = c.control(E[i].copy(), win).u
+            except InfeasibleError:
+                continue
+            ok[i] = True
+        return U, np.full(M, np.nan), ok
+
+    return control
+
+
+def _tracking_mpc(ctrl: TrackingMPC, windows: Windows, starts: int) -> BatchControl:
+    r""":class:`~icmpc.control.TrackingMPC` on a batch: per step, the condensed QP of the
+    step's window once (the controller's own cache), the QPs of all running starts by the
+    compiled dual active-set solver (:class:`~icmpc.control.batch_qp.BatchQP`; each start
+    warm-started from its own working set of its previous step), the first input projected
+    into U. A state outside X is refused as :meth:`TrackingMPC.control` refuses it; a state
+    the compiled solver does not finish or finds infeasible is solved by the controller
+    itself (a :meth:`~TrackingMPC.fresh` copy: DAQP from a cold start, an infeasible verdict
+    confirmed by the phase-1 LP), and that start's next step starts cold."""
+    solver = BatchQP(ctrl.N * ctrl.m, ctrl.m, starts)
+    Fx, gxt = ctrl._Fx, ctrl._gx_tol
+    box = ctrl.inputs._box
+
+    def control(E: Array, k: int, who: NDArray[np.int64]) -> tuple[Array, Array, BoolArray]:
+        M = E.shape[0]
+        if k == 0:  # a new chunk of starts: every working set starts cold
+            solver.WN[:] = 0
+        qp = ctrl._qp_of(windows(k))
+        ok = ~np.any(gxt < E @ Fx.T, axis=1)
+        U = np.zeros((M, ctrl.m))
+        run = np.flatnonzero(ok)
+        Z, flags = solver.solve(qp, E[run], who[run])
+        good = flags == OK_QP
+        # the solver's infeasible verdict, confirmed by the phase-1 LP (as the controller
+        # confirms DAQP's): no admissible input sequence beyond 1e-9, the start stops
+        for i in np.flatnonzero(flags == INFEASIBLE_QP):
+            x = E[run[i]]
+            if solver.infeasibility_bound(qp, x, int(i)) > 2e-9 or ctrl._phase1(qp, x)[0] > 1e-9:
+                ok[run[i]] = False
+                flags[i] = OK_QP - 1  # decided: neither solved nor handed on
+        undecided = run[(flags != OK_QP) & (flags != OK_QP - 1)]
+        if box is not None:
+            U[run[good]] = np.minimum(np.maximum(Z[good], box[0]), box[1])
+        else:
+            for i in np.flatnonzero(good):
+                U[run[i]] = ctrl.inputs.admissible(Z[i].copy())
+        for i in undecided:
+            solver.forget(who[i : i + 1])
+            try:
+                U[i] = ctrl.fresh()._solve(qp, E[i].copy(), 0.0).u
+            except InfeasibleError:
+                ok[i] = False
+        return U, np.full(M, np.nan), ok
+
+    return control
+
+
 def batch_controller(
-    ctrl: Any, backend: Literal["auto", "numba", "numpy"] = "auto"
+    ctrl: Any,
+    backend: Literal["auto", "numba", "numpy"] = "auto",
+    windows: Windows | None = None,
+    starts: int = 0,
 ) -> BatchControl:
-    """The batch form of a controller: E (M, n) -> (U (M, m), c (M,), feasible (M,)).
+    """The batch form of a controller: (E (M, n), step k, the starts' indices ``who``) ->
+    (U (M, m), c (M,), feasible (M,)).
 
     :class:`~icmpc.control.ExplicitInterpolationControl`: its kernel (``backend`` chooses
     numba or numpy; see :class:`~icmpc.control.explicit_kernel.ExplicitKernel`);
-    :class:`~icmpc.control.VertexControl`: numpy; anything else with ``control(e)``: one
-    call per state. c is NaN where the controller has none."""
+    :class:`~icmpc.control.VertexControl`: numpy; :class:`~icmpc.control.TrackingMPC`:
+    the compiled QP solver over the batch (numba; ``backend="numpy"`` or without numba: the
+    controller called per state), the step's reference window from ``windows`` and one
+    working set for each of ``starts`` starts (``who`` indexes them); another controller
+    that reads the reference (``uses_reference``): called per state with the window;
+    anything else with ``control(e)``: one call per state. c is NaN where the controller
+    has none."""
     if isinstance(ctrl, ExplicitInterpolationControl):
         return _explicit(ctrl, backend)
     if isinstance(ctrl, VertexControl):
         return _vertex(ctrl)
     if getattr(ctrl, "uses_reference", False):
-        raise DimensionError(
-            f"simulate_batch: {type(ctrl).__name__} reads the reference window "
-            "(uses_reference); simulate it start by start with simulate_tracking"
-        )
+        if windows is None:
+            raise DimensionError(
+                f"batch_controller: {type(ctrl).__name__} reads the reference window "
+                "(uses_reference): pass windows (simulate_batch does)"
+            )
+        if not callable(getattr(ctrl, "control", None)):
+            raise DimensionError(
+                f"simulate_batch: the controller must have a control(e, window) method, got "
+                f"{type(ctrl).__name__}"
+            )
+        if isinstance(ctrl, TrackingMPC):
+            if backend != "numpy" and numba_qp_available():
+                return _tracking_mpc(ctrl, windows, starts)
+            if backend == "numba":
+                raise DimensionError(
+                    "batch_controller: backend='numba' needs numba (pip install numba; "
+                    "unset ICMPC_NO_NUMBA), or pass backend='auto' for the per-state path"
+                )
+            return _per_start_copies(ctrl, windows)
+        return _per_state(ctrl, windows)
     if not callable(getattr(ctrl, "control", None)):
         raise DimensionError(
             f"simulate_batch: the controller must have a control(e) method, got {type(ctrl).__name__}"
@@ -403,13 +518,29 @@ def simulate_batch(
             else input_bounds
         )
     )
-    problem, fix = _domain(model, reference, dt, steps, 1)
+    reads = bool(getattr(controller, "uses_reference", False))
+    horizon = int(getattr(controller, "N", 1)) if reads else 1
+    problem, fix = _domain(model, reference, dt, steps, horizon)
     if problem and check_domain:
         raise DimensionError(
             f"{who}: outside the design's domain: {problem}; {fix + ', or ' if fix else ''}"
             "pass check_domain=False to run without the design's guarantee"
         )
-    ctrl = batch_controller(controller, backend)
+    windows: Windows | None = None
+    if reads:  # the windows of simulate_tracking: slices of one table
+        try:
+            wtab = reference.sample(dt * np.arange(steps + horizon + 1))
+        except DimensionError as e:
+            raise DimensionError(
+                f"{who}: the reference {show(reference, 60)} cannot be sampled over the run's "
+                f"{steps} steps and the controller's horizon {horizon} ({e}); simulate it "
+                "start by start with simulate_tracking"
+            ) from e
+
+        def windows(k: int) -> RefSamples:
+            return _window(wtab, k, horizon + 1)
+
+    ctrl = batch_controller(controller, backend, windows, min(chunk, E0_.shape[0]))
     tab = _table(reference, steps, dt)
     Fx, gx, _ = Xs._normalized
     M = E0_.shape[0]
@@ -579,7 +710,7 @@ def _run_chunk(
         if keep:
             traj["state"][idx, k] = P
         nrm = rows(E, idx, k)
-        U, C, ok = ctrl(E)
+        U, C, ok = ctrl(E, k, idx)
         bad = ~ok
         if np.any(bad):
             stop = idx[bad]
