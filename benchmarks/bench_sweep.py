@@ -204,6 +204,95 @@ def explicit_rows(q: dict, n_starts: int, repeat: int) -> dict:
     return out
 
 
+def mpc_rows(q: dict, n_batch: int, n_slow: int, n_per_start: int) -> dict:
+    """The study's MPC rows (issue 18, item 4): per task and MPC, its closed loops from
+    ``n_batch`` iid uniform starts in X (MPC1 and MPC2: the compiled batch QP; the robust
+    MPCs, called per state inside the batch loop, from ``n_slow``), beside the study's
+    per-start loop (``icmpc.study.evaluate``) on the first ``n_per_start`` of the same
+    starts, measured in this run: loops per second, the time per state and step, the
+    region-of-attraction share with its 95 % interval, and the starts whose outcome differs
+    between the two paths."""
+    from icmpc.batch import OUTCOMES, simulate_case
+    from icmpc.stats import volume_estimate
+    from icmpc.study import evaluate, volume_starts
+
+    out: dict = {"load_average_at_start": os.getloadavg()}
+    cases = [c for c in comparison.cases(q) if c.model is not None]
+    conv = OUTCOMES.index("converged")
+    for ci, c in enumerate(cases):
+        lo, hi = c.X.vertices.min(axis=0), c.X.vertices.max(axis=0)
+        box = float(np.prod(hi - lo))
+        rows: dict = {}
+        for key in c.controllers:
+            if key == "ic":
+                continue
+            n = n_batch if key in ("mpc1", "mpc2") else n_slow
+            E = volume_starts(c, n, q["volume_seed"] + ci)
+            ctrl = c.shared(key)
+            simulate_case(c, ctrl, E[:5])  # warm: numba's kernel loaded, QPs condensed
+            t = time.perf_counter()
+            per = [evaluate(c, key, e) for e in E[:n_per_start]]
+            t_per = time.perf_counter() - t
+            t = time.perf_counter()
+            br = simulate_case(c, ctrl, E)
+            t_b = time.perf_counter() - t
+            differ = sum(
+                OUTCOMES[int(o)] != r["outcome"]
+                for o, r in zip(br.outcome[:n_per_start], per, strict=True)
+            )
+            est = volume_estimate(br.outcome == conv, box)
+            state_steps = int(br.steps_run.sum()) + int(np.sum(br.infeasible_at >= 0))
+            rows[key] = {
+                "starts": n,
+                "batch_s": t_b,
+                "batch_loops_per_s": n / t_b,
+                "batch_us_per_state_step": t_b / max(1, state_steps) * 1e6,
+                "per_start_loops": n_per_start,
+                "per_start_loops_per_s": n_per_start / t_per,
+                "ratio_batch_over_per_start": (n / t_b) / (n_per_start / t_per),
+                "outcomes_differ": differ,
+                "share": est["share"],
+                "share_lo": est["share_lo"],
+                "share_hi": est["share_hi"],
+                "violated": int(np.sum(br.outcome == OUTCOMES.index("violated"))),
+                "compiled": key in ("mpc1", "mpc2"),
+            }
+            print(
+                f"  {c.name:<13}{key:<7}{n:>8}{n / t_b:>10.0f}{t_b:>9.1f}"
+                f"{rows[key]['batch_us_per_state_step']:>9.2f}{n_per_start / t_per:>12.1f}"
+                f"{rows[key]['ratio_batch_over_per_start']:>7.1f}"
+                f"  {est['share']:.4f} [{est['share_lo']:.4f}, {est['share_hi']:.4f}]  {differ}",
+                flush=True,
+            )
+        out[c.name] = rows
+    line, eight = out["line"]["mpc1"], out["figure_eight"]["mpc2"]
+    out["ratio_eight_mpc2_over_line_mpc1_per_state_step"] = (
+        eight["batch_us_per_state_step"] / line["batch_us_per_state_step"]
+    )
+    out["load_average_at_end"] = os.getloadavg()
+    return out
+
+
+def print_mpc_header(n_per_start: int) -> None:
+    print(
+        f"\nthe study's MPC rows, batch closed loops beside the per-start loop (its first "
+        f"{n_per_start} starts)\n  {'task':<13}{'MPC':<7}{'starts':>8}{'loops/s':>10}"
+        f"{'time s':>9}{'us/step':>9}{'per-start/s':>12}{'ratio':>7}  converged share "
+        "[95 % CI]  outcomes differ"
+    )
+
+
+def print_mpc_tail(res: dict) -> None:
+    print(
+        "  (us/step: the batch's time per state and step, the loop's arithmetic included; "
+        "MPC1 and MPC2 by the compiled QP, the robust MPCs called per state)\n"
+        "  figure eight MPC2 over line MPC1, per state and step: "
+        f"{res['ratio_eight_mpc2_over_line_mpc1_per_state_step']:.2f}x (target 2x)\n"
+        f"  load average at the start {res['load_average_at_start']}, at the end "
+        f"{res['load_average_at_end']}"
+    )
+
+
 def print_explicit(res: dict) -> None:
     floor = res["timer_floor_ns"] / 1e3
     for name in ("line", "circle"):
@@ -257,9 +346,27 @@ def main() -> int:
     ap.add_argument(
         "--explicit-only", action="store_true", help="only the explicit IC's rows (issue 18)"
     )
+    ap.add_argument("--mpc-only", action="store_true", help="only the MPC rows (issue 18)")
+    ap.add_argument(
+        "--mpc-starts", type=int, default=100_000, help="uniform starts of MPC1 and MPC2"
+    )
+    ap.add_argument(
+        "--robust-starts", type=int, default=10_000, help="uniform starts of the robust MPCs"
+    )
+    ap.add_argument("--per-start", type=int, default=200, help="starts of the per-start loop")
     args = ap.parse_args()
     q = comparison.validate(merged("comparison", read_params_file(ROOT / "params.yaml")))
     out_file = ROOT / "benchmarks" / "results" / "sweep.json"
+    if args.mpc_only:
+        print_mpc_header(args.per_start)
+        res = mpc_rows(q, args.mpc_starts, args.robust_starts, args.per_start)
+        print_mpc_tail(res)
+        old = json.loads(out_file.read_text()) if out_file.exists() else {}
+        res["measured"] = "with --mpc-only: the other rows are from an earlier run"
+        old["mpc"] = res
+        out_file.write_text(json.dumps(old, indent=2) + "\n")
+        print(f"wrote {out_file.relative_to(ROOT)}")
+        return 0
     if args.explicit_only:
         res = explicit_rows(q, args.starts, args.repeat)
         print_explicit(res)
@@ -309,6 +416,10 @@ def main() -> int:
     res = explicit_rows(q, args.starts, args.repeat)
     print_explicit(res)
     res["measured"] = "in the same run as the sweep rows"
+    print_mpc_header(args.per_start)
+    mres = mpc_rows(q, args.mpc_starts, args.robust_starts, args.per_start)
+    print_mpc_tail(mres)
+    mres["measured"] = "in the same run as the sweep rows"
     out_file.write_text(
         json.dumps(
             {
@@ -320,6 +431,7 @@ def main() -> int:
                 "ratio_2_workers_over_1": r2,
                 "machine": {"cpus": os.cpu_count(), "platform": platform.platform()},
                 "explicit_ic": res,
+                "mpc": mres,
             },
             indent=2,
         )

@@ -882,3 +882,37 @@ def test_outer_bound_refuses_only_infeasible_states(circle):
             with pytest.raises(InfeasibleError, match="outer polytope"):
                 tube.control(e)
     assert refused >= 20  # it does cut the LPs: most uniform starts are far out
+
+
+def test_daqp_cycling_at_the_boundary_falls_back_to_the_phase1_point():
+    """Two states of the study's line task (params.yaml's comparison section, N = 20) met in
+    10^4 uniform starts (benchmarks/bench_sweep.py), where DAQP fails twice (it cycles, flag
+    -2) although the phase-1 LP finds a tube: the controller returns the phase-1 point
+    (status "feasible") instead of raising SolverError. The point is checked here on the
+    tube's own rows, and the input is inside U."""
+    import daqp
+
+    from icmpc.params import merged, read_params_file
+    from icmpc.sections.comparison import validate
+    from icmpc.sections.ic_tracking import design_reference
+
+    root = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
+    q = validate(merged("comparison", read_params_file(os.path.join(root, "params.yaml"))))
+    _, model, design = design_reference("line", q)
+    tube = TubeMPC(model, design, np.diag(q["Q"]), np.diag(q["R"]), q["N"], outer_directions=60)
+    lo, hi = model.U.vertices.min(axis=0), model.U.vertices.max(axis=0)
+    for e in ([-0.25526444, 0.36084441, -0.2471745], [-0.2553228, -0.33888417, 0.40516338]):
+        x = np.array(e)
+        b = tube._rhs(x)
+        flag = daqp.solve(
+            tube._H, np.zeros(tube._dim), tube._G, b, np.full(b.shape, -1e30), primal_tol=1e-10
+        )[2]
+        t, y = tube._phase1_point(b)
+        assert t <= 1e-9  # feasible: a tube exists from x
+        r = tube.control(x)
+        if int(flag) not in (1, 2):  # the case of the fix (DAQP as installed here cycles)
+            assert r.status == "feasible"
+        assert np.all(r.u >= lo) and np.all(r.u <= hi)
+        plan = np.r_[r.z0, r.u_plan, r.alpha_plan]
+        nr = np.linalg.norm(tube._G, axis=1)
+        assert np.max((tube._G @ plan - b) / nr) <= 1e-8

@@ -34,10 +34,15 @@ time are NaN for a run that stopped (the study's None).
 Controllers that act on a batch: :class:`~icmpc.control.ExplicitInterpolationControl`
 (point location and the affine law for all running starts in one pass,
 :class:`~icmpc.control.explicit_kernel.ExplicitKernel`, compiled by numba where installed;
-the LQR law inside :math:`\Omega` is part of it) and
-:class:`~icmpc.control.VertexControl` (numpy); any other controller with a ``control(e)``
-method is called start by start (the same loop, no speed-up). Equal to the per-start loop to
-rounding (the tests: 1e-12 on states and inputs, identical outcomes).
+the LQR law inside :math:`\Omega` is part of it), :class:`~icmpc.control.VertexControl`
+(numpy) and :class:`~icmpc.control.TrackingMPC` (MPC1 and MPC2: the condensed QP of the
+step's reference window once, then the QPs of all running starts by a compiled dual
+active-set solver, :mod:`icmpc.control.batch_qp`, each start warm-started from its own
+working set). Any other controller is called start by start: with ``control(e)``, or with
+``control(e, window)`` and the window of each step where it reads the reference (the robust
+MPCs). Equal to the per-start loop to rounding (the tests: 1e-12 on states and inputs for
+the IC, 1e-9 for the MPCs, whose two QP solvers each stop at a primal tolerance of 1e-10;
+identical outcomes).
 """
 
 from __future__ import annotations
@@ -453,9 +458,10 @@ def simulate_batch(
     Parameters
     ----------
     controller
-        An :class:`~icmpc.control.ExplicitInterpolationControl` or a
-        :class:`~icmpc.control.VertexControl` (batched), or any controller with
-        ``control(e)`` (called per start).
+        An :class:`~icmpc.control.ExplicitInterpolationControl`, a
+        :class:`~icmpc.control.VertexControl` or a :class:`~icmpc.control.TrackingMPC`
+        (batched), or any controller with ``control(e)``, or ``control(e, window)`` where
+        it reads the reference (called per start).
     model, reference, steps, dt
         As :func:`~icmpc.simulate.simulate_tracking` (the design's domain is checked the
         same way; ``check_domain=False`` runs anyway and says so in the result).
@@ -475,7 +481,10 @@ def simulate_batch(
     chunk
         Starts per pass (the result does not depend on it).
     backend
-        The explicit IC's kernel: ``"auto"``, ``"numba"`` or ``"numpy"``.
+        The compiled kernels (the explicit IC's, the MPC's QP solver): ``"auto"``
+        (numba where installed), ``"numba"`` or ``"numpy"`` (the explicit IC in numpy, an
+        MPC called per state, one :meth:`~icmpc.control.TrackingMPC.fresh` copy per
+        start).
 
     Raises
     ------

@@ -770,7 +770,7 @@ GUARANTEED_CTRLS = ("ic", "rcmpc", "tube")
 
 def left_out(task: Mapping[str, Any]) -> str:
     """For a figure's caption: the controllers a study task leaves out (its ``skipped``
-    entries), as "; the tube MPC is left out of this task (Section 8.4)", or nothing."""
+    entries), as "; the tube MPC is left out of this task (the equal-guarantees subsection)", or nothing."""
     names = [
         STUDY_CTRLS.get(k, k).replace(r"$^\dagger$", "") for k in task.get("skipped", {}) or {}
     ]
@@ -1854,7 +1854,7 @@ def write_generated(root: str | Path = ".") -> list[Path]:
         metrics[sec] = m
         for k, v in m.items():
             macros.append(rf"\newcommand{{\{_macro_name(sec, k)}}}{{\ensuremath{{{fmt(v)}}}}}")
-    # the results of Sections 2-6 in one table (Section 8), the MPCs' references in words
+    # the results of Sections 2-6 in one table (Section 7), the MPCs' references in words
     prm_all = section_params(base)
     p = gen / "results_table.tex"
     p.write_text(

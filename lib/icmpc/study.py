@@ -204,10 +204,12 @@ class Case:
         return _digest(self)
 
     def controller(self, key: str) -> Any:
-        """A fresh controller (no state carried over from another run). The IC's vertex
-        control (an LP per vertex of C_N to build, read-only afterwards) is built once per
-        process and shared; everything with state (the warm-started LP, the MPC's QP) is
-        new."""
+        """A controller with no state carried over from another run. The IC's vertex
+        control (an LP per vertex of C_N to build, read-only afterwards) and the robust MPCs
+        (cold at every step) are built once per process and shared; the IC's warm-started LP
+        is new; MPC1 and MPC2 are a :meth:`~icmpc.control.TrackingMPC.fresh` copy of the
+        process's one (its matrices and condensed QPs shared, no DAQP workspace or warm
+        start: bit for bit the inputs of an MPC built anew)."""
         if key not in self.controllers:
             raise DimensionError(
                 f"case {self.name!r} has the controllers {list(self.controllers)}, got {key!r}"

@@ -454,6 +454,10 @@ class TubeMPC(InPlaceViews):
 
     def _phase1(self, b: Array) -> float:
         """min t s.t. G y <= b + t (normalized rows), by HiGHS cold: t <= tol iff feasible."""
+        return self._phase1_point(b)[0]
+
+    def _phase1_point(self, b: Array) -> tuple[float, Array]:
+        """The phase-1 LP's value t and its point y (zeros where it has none)."""
         d = self._dim
         cst = np.zeros(d + 1)
         cst[-1] = 1.0
@@ -462,8 +466,8 @@ class TubeMPC(InPlaceViews):
             cst, np.hstack([G, -np.ones((G.shape[0], 1))]), b, lb=np.r_[np.full(d, -np.inf), -1.0]
         )
         if res.status != "optimal" or res.x is None:
-            return float("inf")
-        return float(res.x[-1])
+            return float("inf"), np.zeros(d)
+        return float(res.x[-1]), np.asarray(res.x[:d], dtype=float)
 
     def is_feasible(self, e: ArrayLike, tol: float = 1e-9) -> bool:
         """Whether a tube from e exists (e in X and the phase-1 LP, rows normalized)."""
@@ -507,7 +511,7 @@ class TubeMPC(InPlaceViews):
         )
         status = "optimal"
         if int(flag) not in (1, 2):
-            t = self._phase1(b)
+            t, y_feas = self._phase1_point(b)
             if t > 1e-9:
                 raise InfeasibleError(
                     f"TubeMPC: no tube from e = {np.array2string(x, precision=4)} (phase-1 "
@@ -522,7 +526,10 @@ class TubeMPC(InPlaceViews):
                 primal_tol=1e-10,
             )
             if int(flag) not in (1, 2):
-                raise SolverError(f"TubeMPC: DAQP failed (flag {int(flag)}) on a feasible tube")
+                # DAQP cycles (flag -2) on some states at the feasible set's boundary (one of
+                # 10^4 uniform starts of the study's line): the phase-1 point is a tube, within
+                # t <= 1e-9 of every row, as LinearMPC and TrackingMPC do
+                y = y_feas
             status = "feasible"
         y = np.asarray(y, dtype=float)
         z0 = y[:3]
