@@ -907,7 +907,7 @@ def test_daqp_cycling_at_the_boundary_falls_back_to_the_phase1_point():
         flag = daqp.solve(
             tube._H, np.zeros(tube._dim), tube._G, b, np.full(b.shape, -1e30), primal_tol=1e-10
         )[2]
-        t, y = tube._phase1_point(b)
+        t = tube._phase1_point(b)[0]
         assert t <= 1e-9  # feasible: a tube exists from x
         r = tube.control(x)
         if int(flag) not in (1, 2):  # the case of the fix (DAQP as installed here cycles)
