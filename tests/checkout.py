@@ -3,6 +3,7 @@
 
 from __future__ import annotations
 
+import os
 import shutil
 import subprocess
 from pathlib import Path
@@ -10,12 +11,16 @@ from pathlib import Path
 import yaml
 
 ROOT = Path(__file__).resolve().parents[1]
-# a shell without the venv: the commands must not need it on PATH
+# a shell without the venv: the commands must not need it on PATH. The machine's OpenBLAS
+# settings are kept (OPENBLAS_CORETYPE, e.g. Haswell, chooses its kernels, and kernels round
+# differently: a run under another core type than this process's differs in the last bits,
+# so byte-for-byte comparisons between the two would fail on a correct result)
 PLAIN_ENV = {
     "HOME": str(Path.home()),
     "PATH": "/usr/local/bin:/usr/bin:/bin",
     "DVC_NO_ANALYTICS": "1",
     "LANG": "C.UTF-8",
+    **{k: v for k, v in os.environ.items() if k.startswith("OPENBLAS_")},
 }
 
 
