@@ -212,11 +212,57 @@ def mpc_rows(q: dict, n_batch: int, n_slow: int, n_per_start: int) -> dict:
     starts, measured in this run: loops per second, the time per state and step, the
     region-of-attraction share with its 95 % interval, and the starts whose outcome differs
     between the two paths."""
+    import daqp
+
+    import icmpc.batch as batch
     from icmpc.batch import OUTCOMES, simulate_case
+    from icmpc.simulate import _window
     from icmpc.stats import volume_estimate
     from icmpc.study import evaluate, volume_starts
 
-    out: dict = {"load_average_at_start": os.getloadavg()}
+    calls: list[tuple[int, int]] = []  # (ns, states) of every step of the batch loop
+    plain = batch.batch_controller
+
+    def timed(*a, **k):  # the batch controller, each step's call timed
+        f = plain(*a, **k)
+
+        def g(E, step, who):
+            t = time.perf_counter_ns()
+            r = f(E, step, who)
+            calls.append((time.perf_counter_ns() - t, E.shape[0]))
+            return r
+
+        return g
+
+    def daqp_floor(c, key, mpc, starts) -> dict:
+        """DAQP's own solve (the call alone) on the QPs of the per-start loops from these
+        starts, its workspace warm along each loop as the per-state MPC keeps it (new H and
+        A where the step's QP changes)."""
+        tab = c.reference.sample(c.dt * np.arange(c.steps + mpc.N + 1))
+        ts = []
+        for e0 in starts:
+            traj = c.run(key, e0)
+            m, cur = None, None
+            for k in range(traj.steps):
+                qp = mpc._qp_of(_window(tab, k, mpc.N + 1))
+                v = qp.Mx @ traj.error[k] + qp.c
+                nc = qp.n_con
+                up, lo = v[:nc].copy(), v[nc : 2 * nc].copy()
+                if m is None:
+                    m = daqp.Model()
+                    m.settings = {"primal_tol": 1e-10}
+                    m.setup(qp.H, None, qp.A, up, lo)
+                elif qp is cur:
+                    m.update(bupper=up, blower=lo)
+                else:
+                    m.update(H=qp.H, A=qp.A, bupper=up, blower=lo)
+                cur = qp
+                t = time.perf_counter_ns()
+                m.solve()
+                ts.append(time.perf_counter_ns() - t)
+        return _us(np.array(ts))
+
+    out: dict = {"load_average_at_start": os.getloadavg(), "timer_floor_ns": _timer_floor()}
     cases = [c for c in comparison.cases(q) if c.model is not None]
     conv = OUTCOMES.index("converged")
     for ci, c in enumerate(cases):
@@ -233,9 +279,16 @@ def mpc_rows(q: dict, n_batch: int, n_slow: int, n_per_start: int) -> dict:
             t = time.perf_counter()
             per = [evaluate(c, key, e) for e in E[:n_per_start]]
             t_per = time.perf_counter() - t
-            t = time.perf_counter()
-            br = simulate_case(c, ctrl, E)
-            t_b = time.perf_counter() - t
+            calls.clear()
+            batch.batch_controller = timed
+            try:
+                t = time.perf_counter()
+                br = simulate_case(c, ctrl, E)
+                t_b = time.perf_counter() - t
+            finally:
+                batch.batch_controller = plain
+            # per step of the loop: its controller call over the running starts, per state
+            per_state = np.array([ns / m for ns, m in calls if m > 0])
             differ = sum(
                 OUTCOMES[int(o)] != r["outcome"]
                 for o, r in zip(br.outcome[:n_per_start], per, strict=True)
@@ -256,12 +309,31 @@ def mpc_rows(q: dict, n_batch: int, n_slow: int, n_per_start: int) -> dict:
                 "share_hi": est["share_hi"],
                 "violated": int(np.sum(br.outcome == OUTCOMES.index("violated"))),
                 "compiled": key in ("mpc1", "mpc2"),
+                "controller_us_per_state_by_step": _us(per_state),
             }
+            if key in ("mpc1", "mpc2"):  # the solver floor: DAQP's own solve, same QPs
+                ran = E[br.infeasible_at != 0][: max(1, n_per_start // 10)]
+                fl = daqp_floor(c, key, ctrl, ran)
+                rows[key]["daqp_solve_us"] = fl
+                rows[key]["ratio_controller_over_daqp_solve"] = (
+                    rows[key]["controller_us_per_state_by_step"]["median_us"] / fl["median_us"]
+                )
+            cu = rows[key]["controller_us_per_state_by_step"]
+            floor = rows[key].get("daqp_solve_us")
             print(
                 f"  {c.name:<13}{key:<7}{n:>8}{n / t_b:>10.0f}{t_b:>9.1f}"
                 f"{rows[key]['batch_us_per_state_step']:>9.2f}{n_per_start / t_per:>12.1f}"
                 f"{rows[key]['ratio_batch_over_per_start']:>7.1f}"
-                f"  {est['share']:.4f} [{est['share_lo']:.4f}, {est['share_hi']:.4f}]  {differ}",
+                f"  {est['share']:.4f} [{est['share_lo']:.4f}, {est['share_hi']:.4f}]  {differ}"
+                f"\n  {'':<20}controller per state and step: median {cu['median_us']:.2f} us, "
+                f"p99 {cu['p99_us']:.2f}, max {cu['max_us']:.1f}"
+                + (
+                    f"; DAQP's own solve along per-start loops: median {floor['median_us']:.2f} "
+                    f"us, p99 {floor['p99_us']:.2f}, max {floor['max_us']:.1f}; ratio "
+                    f"{rows[key]['ratio_controller_over_daqp_solve']:.2f}"
+                    if floor
+                    else ""
+                ),
                 flush=True,
             )
         out[c.name] = rows
