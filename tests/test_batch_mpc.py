@@ -288,3 +288,27 @@ def test_batch_controller_errors():
     assert isinstance(mpc, TrackingMPC)
     with pytest.raises(DimensionError, match="pass windows"):
         batch_controller(mpc)
+    with pytest.raises(DimensionError, match="needs starts >= 1"):
+        batch_controller(mpc, windows=lambda k: None)  # type: ignore[arg-type,return-value]
+
+
+def test_batch_qp_refuses_bad_indices_and_shapes():
+    """The kernel reads its indices unchecked: BatchQP checks them first."""
+    rng = np.random.default_rng(0)
+    qp = _random_qp(rng, 3, 2, 2, 1, 0.5)
+    s = bq.BatchQP(3, 1, 4)
+    with pytest.raises(DimensionError, match=r"start indices must be in \[0, 4\)"):
+        s.solve(qp, np.zeros((2, 2)), np.array([0, 4]))
+    with pytest.raises(DimensionError, match=r"states of shape \(M, 2\)"):
+        s.solve(qp, np.zeros((2, 3)), np.array([0, 1]))
+    with pytest.raises(DimensionError, match="built for 5"):
+        bq.BatchQP(5, 1, 4).solve(qp, np.zeros((1, 2)), np.array([0]))
+    with pytest.raises(DimensionError, match="starts >= 1"):
+        bq.BatchQP(3, 1, 0)
+
+
+def test_no_starts():
+    """An empty batch of starts is an empty result, as for the IC."""
+    t = _task("line")
+    br = simulate_case(t.case, t.case.shared("mpc1"), np.zeros((0, 3)))
+    assert br.starts == 0 and br.shares()["converged"] == 0.0

@@ -270,6 +270,11 @@ def _tracking_mpc(ctrl: TrackingMPC, windows: Windows, starts: int) -> BatchCont
     the compiled solver does not finish or finds infeasible is solved by the controller
     itself (a :meth:`~TrackingMPC.fresh` copy: DAQP from a cold start, an infeasible verdict
     confirmed by the phase-1 LP), and that start's next step starts cold."""
+    if starts < 1:
+        raise DimensionError(
+            f"batch_controller: a TrackingMPC needs starts >= 1 (one working set each), got "
+            f"{starts}"
+        )
     solver = BatchQP(ctrl.N * ctrl.m, ctrl.m, starts)
     Fx, gxt = ctrl._Fx, ctrl._gx_tol
     box = ctrl.inputs._box
@@ -549,7 +554,7 @@ def simulate_batch(
         def windows(k: int) -> RefSamples:
             return _window(wtab, k, horizon + 1)
 
-    ctrl = batch_controller(controller, backend, windows, min(chunk, E0_.shape[0]))
+    ctrl = batch_controller(controller, backend, windows, max(1, min(chunk, E0_.shape[0])))
     tab = _table(reference, steps, dt)
     Fx, gx, _ = Xs._normalized
     M = E0_.shape[0]

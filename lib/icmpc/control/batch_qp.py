@@ -31,6 +31,8 @@ import numpy as np
 import scipy.linalg
 from numpy.typing import NDArray
 
+from ..errors import DimensionError
+
 __all__ = ["FAILED", "INFEASIBLE", "OK", "BatchQP", "numba_qp_available", "qp_data"]
 
 Array = NDArray[np.float64]
@@ -81,6 +83,11 @@ class BatchQP:
     working set per start (``starts`` of them), the QP data per QP (kept by identity)."""
 
     def __init__(self, n_vars: int, m: int, starts: int) -> None:
+        if n_vars < 1 or not 1 <= m <= n_vars or starts < 1:
+            raise DimensionError(
+                f"BatchQP: n_vars >= 1, 1 <= m <= n_vars and starts >= 1, got {n_vars}, {m}, "
+                f"{starts}"
+            )
         if not numba_qp_available():
             raise RuntimeError(f"BatchQP needs numba: {_kernel_error or 'ICMPC_NO_NUMBA is set'}")
         self.m = m
@@ -107,7 +114,25 @@ class BatchQP:
         of the starts ``who``, and a flag per state (OK, INFEASIBLE, FAILED; z_0 is
         meaningful where OK)."""
         assert _kernel is not None
+        E = np.ascontiguousarray(E, dtype=float)
+        who = np.ascontiguousarray(who, dtype=np.int64)
+        # the kernel does not check its indices: a bad one here, not a stray write there
+        if E.ndim != 2 or E.shape[1] != qp.Mx.shape[1] or who.shape != (E.shape[0],):
+            raise DimensionError(
+                f"BatchQP.solve: states of shape (M, {qp.Mx.shape[1]}) and one start index "
+                f"each, got {E.shape} and {who.shape}"
+            )
+        if who.size and (int(who.min()) < 0 or int(who.max()) >= self.WN.shape[0]):
+            raise DimensionError(
+                f"BatchQP.solve: start indices must be in [0, {self.WN.shape[0]}) (the starts "
+                f"this solver was built for), got {int(who.min())} .. {int(who.max())}"
+            )
         G, DT, AT, ns = self._of(qp)
+        if DT.shape[1] != self.WS.shape[1]:
+            raise DimensionError(
+                f"BatchQP.solve: a QP in {DT.shape[1]} variables, the solver was built for "
+                f"{self.WS.shape[1]}"
+            )
         M = E.shape[0]
         Z = np.zeros((M, self.m))
         flags = np.zeros(M, dtype=np.int8)
@@ -116,8 +141,8 @@ class BatchQP:
         self.Yi = np.zeros((M, nv + 1), dtype=np.int64)
         self.Yn = np.zeros(M, dtype=np.int64)
         _kernel(
-            np.ascontiguousarray(E, dtype=float),
-            np.ascontiguousarray(who, dtype=np.int64),
+            E,
+            who,
             qp.Mx,
             qp.c,
             int(qp.n_con),

@@ -526,7 +526,7 @@ class TubeMPC(InPlaceViews):
                 primal_tol=1e-10,
             )
             if int(flag) not in (1, 2):
-                # DAQP cycles (flag -2) on some states at the feasible set's boundary (one of
+                # DAQP cycles (flag -2) on some states at the feasible set's boundary (two of
                 # 10^4 uniform starts of the study's line): the phase-1 point is a tube, within
                 # t <= 1e-9 of every row, as LinearMPC and TrackingMPC do
                 y = y_feas
