@@ -7,7 +7,7 @@ The QP is the shifted form of :class:`icmpc.control.mpc._CondensedQP` (no linear
 .. math::
 
     \min_w \tfrac12 w^T H w \quad \text{s.t.} \quad l \le C w \le u, \qquad
-    C = \begin{bmatrix} I_{n_s} & 0 \\ \multicolumn{2}{c}{A} \end{bmatrix},
+    C = \begin{bmatrix} [\,I_{n_s}\ \ 0\,] \\ A \end{bmatrix},
 
 the first :math:`n_s` rows simple bounds on w, the rest the rows of A (a lower bound below
 :data:`NO_BOUND` is absent). Each two-sided row is two one-sided rows
@@ -32,8 +32,8 @@ W reaches zero (no such multiplier: the QP is infeasible). The working set of th
 step of the same start is the warm start (lambda = 0 on it), so a start's inputs depend on
 its own history only, never on which other start was solved before.
 
-The factor of :math:`\tilde G_{WW}` is recomputed at each iteration (W has at most
-:math:`n_v` rows, a few in practice). A converged point is checked on the original rows
+The Cholesky factor of :math:`\tilde G_{WW}` gains a row when a row joins W and is
+recomputed after a row leaves it (W has at most :math:`n_v` rows, about 5-15 here). A converged point is checked on the original rows
 (the simple bounds on w itself and :math:`A w` from the product, not from G) before it is
 returned; anything else (iteration limit, a failed check, a lost factor) returns a flag, and
 the caller solves that state with DAQP instead."""
