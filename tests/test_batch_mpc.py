@@ -312,3 +312,19 @@ def test_no_starts():
     t = _task("line")
     br = simulate_case(t.case, t.case.shared("mpc1"), np.zeros((0, 3)))
     assert br.starts == 0 and br.shares()["converged"] == 0.0
+
+
+def test_batch_qp_without_numba(monkeypatch):
+    """ICMPC_NO_NUMBA: no compiled solver (one error naming the fixes), and the batch loop
+    of an MPC takes the per-state path, the per-start loop's results."""
+    monkeypatch.setenv("ICMPC_NO_NUMBA", "1")
+    assert not bq.numba_qp_available()
+    with pytest.raises(DimensionError, match=r"needs numba.*backend='numpy'"):
+        bq.BatchQP(3, 1, 2)
+    t = _task("line")
+    E0 = t.starts[:6]
+    a = simulate_case(t.case, t.case.shared("mpc1"), E0)
+    b = simulate_case(t.case, t.case.shared("mpc1"), E0, backend="numpy")
+    assert a.final_error.tobytes() == b.final_error.tobytes()
+    with pytest.raises(DimensionError, match="backend='numba' needs numba"):
+        simulate_case(t.case, t.case.shared("mpc1"), E0, backend="numba")

@@ -89,7 +89,10 @@ class BatchQP:
                 f"{starts}"
             )
         if not numba_qp_available():
-            raise RuntimeError(f"BatchQP needs numba: {_kernel_error or 'ICMPC_NO_NUMBA is set'}")
+            raise DimensionError(
+                f"BatchQP needs numba ({_kernel_error or 'ICMPC_NO_NUMBA is set'}): pip install "
+                "numba, unset ICMPC_NO_NUMBA, or run the MPC per state (backend='numpy')"
+            )
         self.m = m
         self.WS = np.zeros((starts, n_vars), dtype=np.int64)
         self.WN = np.zeros(starts, dtype=np.int64)
@@ -113,7 +116,9 @@ class BatchQP:
         """The first inputs z_0 (rows, before the projection into U) of the states E (rows)
         of the starts ``who``, and a flag per state (OK, INFEASIBLE, FAILED; z_0 is
         meaningful where OK)."""
-        assert _kernel is not None
+        kernel = _kernel
+        if kernel is None:  # (built only where numba_qp_available(): not reached)
+            raise DimensionError("BatchQP.solve: the compiled kernel is not loaded")
         E = np.ascontiguousarray(E, dtype=float)
         who = np.ascontiguousarray(who, dtype=np.int64)
         # the kernel does not check its indices: a bad one here, not a stray write there
@@ -140,7 +145,7 @@ class BatchQP:
         self.Yv = np.zeros((M, nv + 1))
         self.Yi = np.zeros((M, nv + 1), dtype=np.int64)
         self.Yn = np.zeros(M, dtype=np.int64)
-        _kernel(
+        kernel(
             E,
             who,
             qp.Mx,
